@@ -369,8 +369,14 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     meta = root.section("design")
     name = description = None
     if meta is not None:
-        name = meta.string("name", pattern=NAME_PATTERN,
-                           what=f"a C identifier of lower-case letters, digits and _ ({NAME_PATTERN})")
+        from codegen.design.cnames import RESERVED_RULE, reserved_name_reason
+
+        name_rule = f"a C identifier of lower-case letters, digits and _ ({NAME_PATTERN}), {RESERVED_RULE}"
+        name = meta.string("name", pattern=NAME_PATTERN, what=name_rule)
+        # The name prefixes every generated file, identifier and macro (codegen.design.cnames).
+        if name is not None and (why := reserved_name_reason(name)) is not None:
+            meta.problem("name", name, f"{name_rule}: {why}")
+            name = None
         description = meta.string("description", default="")
 
     plant = None

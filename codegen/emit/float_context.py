@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from codegen import __version__
 from codegen.design import Design
-from codegen.emit.layout import Field, order_fields, struct_size
+from codegen.emit.ctext import comment_text, source_label
+from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_real
 from codegen.tables import ControllerTables
 
@@ -53,16 +54,17 @@ def _state_fields(tables: ControllerTables, ctype: str) -> list[Field]:
     return order_fields(fields)
 
 
-def _shaper_context(tables: ControllerTables, ctype: str) -> dict | None:
+def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dict | None:
     sh = tables.shaper
     if sh is None:
         return None
+    check_shaper_fits(design, sh, tables.period_s)
     stages, delays, amps = [], [], []
     buf = 0
     for st in sh.stages:
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})
         delays.extend(int(d) for d in st.delays)
-        amps.extend(c_real(a, ctype) for a in st.amplitudes)
+        amps.extend(c_real(a, ctype, "shaper tap amplitude") for a in st.amplitudes)
         buf += st.length
     rows = [", ".join(amps[i:i + 4]) + ("," if i + 4 < len(amps) else "") for i in range(0, len(amps), 4)]
     period_ms = tables.period_s * sh.decimation * 1e3
@@ -79,20 +81,21 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
     prefix = design.name
     fields = _state_fields(tables, ctype)
     state_bytes = struct_size(fields)
-    lit = lambda v: c_real(v, ctype)  # noqa: E731
-    shaper = _shaper_context(tables, ctype)
+    lit = lambda v, field: c_real(v, ctype, field)  # noqa: E731
+    shaper = _shaper_context(design, tables, ctype)
     act = design.actuator
+    # (C name, value, comment, the design-file field it comes from)
     constants = [
-        ("metres_per_count", tables.metres_per_count, "m per encoder count"),
-        ("ref_lo", tables.reference_range_m[0], "reference range, m"),
-        ("ref_hi", tables.reference_range_m[1], "reference range, m"),
-        ("travel_lo", tables.travel_range_m[0], "travel range, m"),
-        ("travel_hi", tables.travel_range_m[1], "travel range, m"),
-        ("force_lo", -tables.force_limit_n, "force saturation, N"),
-        ("force_hi", tables.force_limit_n, "force saturation, N"),
-        ("codes_per_newton", tables.codes_per_newton, "DAC codes per N"),
-        ("zero_code_half", tables.zero_code + 0.5, "DAC code of 0 N, plus 1/2 for rounding"),
-        ("pre_dc", tables.prefilter_dc, "prefilter DC gain"),
+        ("metres_per_count", tables.metres_per_count, "m per encoder count", "sensor.encoder.lead_m_per_rev"),
+        ("ref_lo", tables.reference_range_m[0], "reference range, m", "limits.reference_range_m"),
+        ("ref_hi", tables.reference_range_m[1], "reference range, m", "limits.reference_range_m"),
+        ("travel_lo", tables.travel_range_m[0], "travel range, m", "limits.travel_range_m"),
+        ("travel_hi", tables.travel_range_m[1], "travel range, m", "limits.travel_range_m"),
+        ("force_lo", -tables.force_limit_n, "force saturation, N", "actuator.force_limit_n"),
+        ("force_hi", tables.force_limit_n, "force saturation, N", "actuator.force_limit_n"),
+        ("codes_per_newton", tables.codes_per_newton, "DAC codes per N", "actuator.amplifier_gain_n_per_v"),
+        ("zero_code_half", tables.zero_code + 0.5, "DAC code of 0 N, plus 1/2 for rounding", "actuator.dac_range_v"),
+        ("pre_dc", tables.prefilter_dc, "prefilter DC gain", "prefilter"),
     ]
     if shaper is not None:
         shaper_doc = (f" *   3. shaper ({shaper['summary']}): every {shaper['decimation']} step(s) the\n"
@@ -108,8 +111,9 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
         "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", spec["runtime"],
                           "cg_float_kernels.inc"],
-        "description": design.description or design.name,
-        "generator_version": __version__, "design_source": design.source, "design_sha256": design.sha256,
+        "description": comment_text(design.description or design.name),
+        "generator_version": __version__, "design_source": comment_text(source_label(design.source)),
+        "design_sha256": design.sha256,
         "runtime_version": RUNTIME_VERSION,
         "state_tag": f"{prefix}_state_{sfx}", "state_type": f"{prefix}_state_{sfx}_t",
         "fields": [f.to_dict() for f in fields], "state_bytes": state_bytes,
@@ -119,20 +123,21 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
         "position_type": "int32_t" if tables.counter_bits == 16 else "int64_t",
         "encoder_fn": "cg_encoder16_update" if tables.counter_bits == 16 else "cg_encoder32_update",
         "pre_sections": len(tables.prefilter.sections), "ctl_sections": len(tables.controller.sections),
-        "pre_coeffs": [lit(v) for v in _flatten(s.as_tuple() for s in tables.prefilter.sections)],
-        "ctl_coeffs": [lit(v) for v in _flatten(s.as_tuple() for s in tables.controller.sections)],
-        "pre_steady": [lit(v) for v in _flatten(tables.prefilter_steady)],
-        "ctl_steady": [lit(v) for v in _flatten(tables.controller_steady)],
-        "constants": [{"ctype": ctype, "name": n, "value": lit(v), "comment": c} for n, v, c in constants],
-        "zero": lit(0.0), "max_code": tables.max_code, "dac_bits": act.dac_bits,
+        "pre_coeffs": [lit(v, "prefilter") for v in _flatten(s.as_tuple() for s in tables.prefilter.sections)],
+        "ctl_coeffs": [lit(v, "controller") for v in _flatten(s.as_tuple() for s in tables.controller.sections)],
+        "pre_steady": [lit(v, "prefilter") for v in _flatten(tables.prefilter_steady)],
+        "ctl_steady": [lit(v, "controller") for v in _flatten(tables.controller_steady)],
+        "constants": [{"ctype": ctype, "name": n, "value": lit(v, f), "comment": c} for n, v, c, f in constants],
+        "zero": lit(0.0, "constant"), "max_code": tables.max_code, "dac_bits": act.dac_bits,
         "dac_text": f"{act.dac_range_v[0]:g} to {act.dac_range_v[1]:g} V, {act.amplifier_gain_n_per_v:g} N/V",
         "shaper": shaper, "shaper_doc": shaper_doc, "shaper_default": "true" if shaper else "false",
-        "period_literal": c_real(tables.period_s, "double"),
+        "period_literal": c_real(tables.period_s, "double", "sampling.control_period_s"),
         "period_text": f"{tables.period_s * 1e3:g} ms",
         "ref_lo_text": f"{tables.reference_range_m[0]:g}", "ref_hi_text": f"{tables.reference_range_m[1]:g}",
         "x_lo_text": f"{tables.travel_range_m[0]:g}", "x_hi_text": f"{tables.travel_range_m[1]:g}",
         "mpc_text": f"{tables.metres_per_count:g}", "flim_text": f"{tables.force_limit_n:g}",
-        "cpn_text": lit(tables.codes_per_newton), "zch_text": lit(tables.zero_code + 0.5),
+        "cpn_text": lit(tables.codes_per_newton, "actuator.amplifier_gain_n_per_v"),
+        "zch_text": lit(tables.zero_code + 0.5, "actuator.dac_range_v"),
         "required_flags": ["-std=c99", "-ffp-contract=off", "-fno-fast-math"],
         "const_table_bytes": _const_table_bytes(tables, ctype, shaper, len(constants)),
     }

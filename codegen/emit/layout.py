@@ -10,7 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Field", "SIZES", "order_fields", "struct_size"]
+from codegen.errors import BuildError
+
+__all__ = ["Field", "SIZES", "order_fields", "struct_size", "SHAPER_INDEX_MAX", "check_shaper_fits"]
+
+SHAPER_INDEX_MAX = (1 << 16) - 1
+"""Largest shaper tick count, delay, delay-line length and offset: the state's ``shaper_tick`` and
+``shaper_head`` and the runtime's ``cg_shaper_stage_t`` and delay tables are ``uint16_t``."""
 
 SIZES = {"float": 4, "double": 8, "bool": 1, "uint8_t": 1, "int8_t": 1, "uint16_t": 2, "int16_t": 2,
          "uint32_t": 4, "int32_t": 4, "uint64_t": 8, "int64_t": 8}
@@ -73,3 +79,37 @@ def struct_size(fields: list[Field]) -> int:
         offset += f.size
         align = max(align, f.align)
     return (offset + align - 1) // align * align
+
+
+def check_shaper_fits(design, shaper, control_period_s: float) -> None:
+    """Refuse a shaper whose counters or indices would not fit the generated C's ``uint16_t``.
+
+    Parameters
+    ----------
+    design : Design
+        For the design-file values the message quotes.
+    shaper : ShaperTables or FixedShaperTables
+        ``decimation`` (control periods per shaper sample) and ``stages`` (each with
+        ``delays`` and ``length``, in shaper samples).
+    control_period_s : float
+        The control period (s).
+
+    Raises
+    ------
+    BuildError
+        ``shaper.period_s`` when a shaper sample spans more than 65535 control periods,
+        ``shaper.max_buffer_samples`` when the delay lines need more than 65535 samples.
+        The templates check every integer again (``|fits``); this names the design's field.
+    """
+    top = SHAPER_INDEX_MAX
+    if shaper.decimation > top:
+        raise BuildError(f"shaper.period_s: got {design.shaper.period_s:g}, expected at most {top} control periods of "
+                         f"sampling.control_period_s = {control_period_s:g} s ({top * control_period_s:g} s): the "
+                         f"generated C counts them in a uint16_t, this is {shaper.decimation}")
+    buffer = sum(st.length for st in shaper.stages)
+    taps = sum(len(st.delays) for st in shaper.stages)
+    longest = max((max(st.delays, default=0) for st in shaper.stages), default=0)
+    if max(buffer, taps, longest) > top:
+        raise BuildError(f"shaper.max_buffer_samples: got {design.shaper.max_buffer_samples}, expected at most {top}: "
+                         f"this shaper needs {buffer} samples of delay line and the generated C indexes them with "
+                         f"uint16_t; lengthen shaper.period_s")

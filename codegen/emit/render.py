@@ -16,6 +16,8 @@ from functools import lru_cache
 import jinja2
 
 from codegen.design import Design
+from codegen.emit.ctext import source_label
+from codegen.emit.literals import fit_int
 from codegen.errors import BuildError
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
@@ -27,10 +29,51 @@ API_BEGIN = "/* BEGIN API"
 API_END = "/* END API */"
 
 
+class _TypedInt(int):
+    """An integer a template has checked against the C type it is written into (``|fits``) or marked
+    as prose (``|text``); the only integers :func:`_finalize` lets through."""
+
+
+def _fits(value, ctype: str, what: str):
+    """Template filter: ``value`` (an int, or a list of ints) unchanged, checked to fit ``ctype``.
+
+    ``what`` names the C object it initializes, for the message. The contexts check the
+    design-driven integers first with design-file field names (:mod:`codegen.emit.layout`); this is
+    the net under every integer a template prints into C.
+    """
+    hint = "a value of the generated C that this design takes out of its C type"
+    if isinstance(value, (list, tuple)):
+        return [_TypedInt(fit_int(v, ctype, f"{what}[{i}]", hint=hint)) for i, v in enumerate(value)]
+    return _TypedInt(fit_int(value, ctype, what, hint=hint))
+
+
+def _text(value):
+    """Template filter: an integer printed in a comment or a string, never compiled as a value."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"|text takes an int, got {value!r}")
+    return _TypedInt(value)
+
+
+def _finalize(value):
+    """Every ``{{ ... }}`` passes here: only text and checked integers reach the C.
+
+    Strings come from the contexts, which escape the design's free text (:mod:`codegen.emit.ctext`)
+    and format every real through :mod:`codegen.emit.literals`; an integer must have gone through
+    ``|fits(ctype, what)`` or ``|text``. Anything else (a raw int, a float, a bool, None) is a
+    template bug.
+    """
+    if isinstance(value, (str, _TypedInt, jinja2.Undefined)):
+        return value
+    raise TypeError(f"a template printed {value!r} ({type(value).__name__}): integers go through "
+                    f"|fits(ctype, what) or |text, reals through codegen.emit.literals")
+
+
 @lru_cache(maxsize=None)
 def _env() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
-                              keep_trailing_newline=True, autoescape=False)
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True, autoescape=False, finalize=_finalize)
+    env.filters.update(fits=_fits, text=_text)
+    return env
 
 
 def render_context(design: Design, target: str, tables: ControllerTables | None = None) -> dict:
@@ -72,7 +115,7 @@ def generate(design: Design, target: str, tables: ControllerTables | None = None
     out = {name: text.encode() for name, text in files.items()}
     manifest = {
         "generator": "codegen", "generator_version": ctx["generator_version"], "target": target,
-        "design": {"name": design.name, "source": design.source, "sha256": design.sha256},
+        "design": {"name": design.name, "source": source_label(design.source), "sha256": design.sha256},
         "files": {name: hashlib.sha256(data).hexdigest() for name, data in sorted(out.items())},
         "sizes": {"state_bytes": ctx["state_bytes"], "const_table_bytes": ctx["const_table_bytes"]},
         "context": ctx,

@@ -11,7 +11,9 @@ from __future__ import annotations
 from codegen import __version__
 from codegen.design import Design
 from codegen.emit.layout import Field, order_fields, struct_size
-from codegen.emit.literals import c_double
+from codegen.emit.ctext import comment_text, source_label
+from codegen.emit.layout import check_shaper_fits
+from codegen.emit.literals import c_double, c_int
 from codegen.fixed.tables import FixedTables
 
 __all__ = ["fixed_context", "fixed_render_context", "check_quantized_loop", "RUNTIME_VERSION", "RUNTIME_FIXED_VERSION",
@@ -22,17 +24,6 @@ RUNTIME_FIXED_VERSION = 1
 
 # sizeof of the runtime's structs (cg_runtime.h), natural alignment.
 C_STRUCT_SIZES = {"cg_df1_section_t": 8, "cg_scale_t": 8, "cg_position_t": 20, "cg_shaper_stage_t": 8}
-
-
-def c_int(value: int, ctype: str) -> str:
-    """An integer literal of a signed C type; the type's minimum is written as its macro."""
-    value = int(value)
-    bits = int(ctype[3:-2]) if ctype.startswith("int") else None
-    if bits is not None and value == -(1 << (bits - 1)):
-        return f"INT{bits}_MIN"
-    if ctype == "int64_t":
-        return f"INT64_C({value})"
-    return str(value)
 
 
 def _flatten(rows):
@@ -92,28 +83,30 @@ def _node_rows(ft: FixedTables) -> list[dict]:
     return rows
 
 
-def _cascade(sections, d: str) -> dict:
+def _cascade(sections, d: str, field: str) -> dict:
     return {
         "n": len(sections),
-        "coeffs": [c_int(v, d) for v in _flatten(s.coeffs for s in sections)],
-        "sections": [{"bias": str(s.bias), "shift": s.shift, "feedback": int(s.feedback), "post_shift": s.post_shift}
-                     for s in sections],
-        "gains": [{"k": str(s.steady.k), "shift": s.steady.shift} for s in sections],
+        "coeffs": [c_int(v, d, f"{field} coefficient") for v in _flatten(s.coeffs for s in sections)],
+        "sections": [{"bias": c_int(s.bias, "int32_t", f"{field} section bias"), "shift": s.shift,
+                      "feedback": int(s.feedback), "post_shift": s.post_shift} for s in sections],
+        "gains": [{"k": c_int(s.steady.k, "int32_t", f"{field} steady-state gain"), "shift": s.steady.shift}
+                  for s in sections],
         "formats": [f"Q{s.post_shift}.{s.shift}" for s in sections],
     }
 
 
-def _shaper_context(ft: FixedTables) -> dict | None:
+def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
     sh = ft.shaper
     if sh is None:
         return None
+    check_shaper_fits(design, sh, ft.base.period_s)
     d = ft.target.data_t
     stages, delays, amps, shifts = [], [], [], []
     buf = 0
     for st in sh.stages:
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})
         delays.extend(int(x) for x in st.delays)
-        amps.extend(c_int(a, d) for a in st.amps)
+        amps.extend(c_int(a, d, "shaper tap amplitude") for a in st.amps)
         shifts.append(st.shift)
         buf += st.length
     rows = [", ".join(amps[i:i + 6]) + ("," if i + 6 < len(amps) else "") for i in range(0, len(amps), 6)]
@@ -145,7 +138,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
     d = t.data_t
     prefix = design.name
     fields = _state_fields(ft)
-    shaper = _shaper_context(ft)
+    shaper = _shaper_context(design, ft)
     base = ft.base
     act = design.actuator
     macro = f"{prefix}_{sfx}".upper()
@@ -160,8 +153,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         ("uint32_t", "err_shift", ft.error.shift, "error: right shift to the error format"),
         ("int32_t", "zero_code", ft.zero_code, "DAC code of 0 N"),
     ]
-    constants = [{"ctype": ct, "name": n, "value": c_int(v, ct) if ct.startswith("int") else f"{int(v)}u",
-                  "comment": c} for ct, n, v, c in scalars]
+    constants = [{"ctype": ct, "name": n, "value": c_int(v, ct, n), "comment": c} for ct, n, v, c in scalars]
     if shaper is not None:
         shaper_doc = (f" *   3. shaper ({shaper['summary']}): every {shaper['decimation']} step(s) the\n"
                       f" *      reference enters the delay line(s) and the tap sum is formed (taps summing to\n"
@@ -181,9 +173,9 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "macro": macro, "guard": f"{macro}_H",
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
         "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", runtime],
-        "description": design.description or design.name,
-        "generator_version": __version__, "design_source": design.source, "design_sha256": design.sha256,
-        "runtime_version": RUNTIME_VERSION, "runtime_fixed_version": RUNTIME_FIXED_VERSION,
+        "description": comment_text(design.description or design.name),
+        "generator_version": __version__, "design_source": comment_text(source_label(design.source)),
+        "design_sha256": design.sha256, "runtime_version": RUNTIME_VERSION, "runtime_fixed_version": RUNTIME_FIXED_VERSION,
         "state_tag": f"{prefix}_state_{sfx}", "state_type": f"{prefix}_state_{sfx}_t",
         "fields": [f.to_dict() for f in fields], "state_bytes": struct_size(fields),
         "counter_bits": base.counter_bits,
@@ -198,8 +190,8 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
             ("PREFILTER", yf.frac_bits, "prefilter output: metres = value * 2^-bits"),
             ("ERROR", ef.frac_bits, "error: metres = value * 2^-bits"),
             ("FORCE", uf.frac_bits, "force: newtons = value * 2^-bits"))],
-        "reject": c_int(ft.reject, d),
-        "pre": _cascade(ft.prefilter, d), "ctl": _cascade(ft.controller, d),
+        "reject": c_int(ft.reject, d, "reference reject code"),
+        "pre": _cascade(ft.prefilter, d, "prefilter"), "ctl": _cascade(ft.controller, d, "controller"),
         "feedback_text": feedback,
         "position": {"count_limit": ft.count_limit, "k": cs.k, "shift": cs.shift, "lo": ft.x_lo, "hi": ft.x_hi},
         "reset_scale": {"k": ft.reset_scale.k, "shift": ft.reset_scale.shift},
@@ -207,7 +199,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "constants": constants, "max_code": ft.max_code, "dac_bits": act.dac_bits,
         "dac_text": f"{act.dac_range_v[0]:g} to {act.dac_range_v[1]:g} V, {act.amplifier_gain_n_per_v:g} N/V",
         "shaper": shaper, "shaper_doc": shaper_doc, "shaper_default": "true" if shaper else "false",
-        "period_literal": c_double(base.period_s), "period_text": f"{base.period_s * 1e3:g} ms",
+        "period_literal": c_double(base.period_s, "sampling.control_period_s"), "period_text": f"{base.period_s * 1e3:g} ms",
         "ref_lo_text": f"{base.reference_range_m[0]:g}", "ref_hi_text": f"{base.reference_range_m[1]:g}",
         "x_lo_text": f"{base.travel_range_m[0]:g}", "x_hi_text": f"{base.travel_range_m[1]:g}",
         "flim_text": f"{base.force_limit_n:g}",
