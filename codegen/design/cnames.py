@@ -10,6 +10,10 @@ suffix, a name can only collide with a name that ends the same way. Those are:
   (``cg_f32.c``, ``cg_q15.c``, ...), functions (``cg_shaper_step_f32``, ...) and
   macros (``CG_STATUS_*``) all start with ``cg``: a design named ``cg`` writes its
   source over ``cg_f32.c``, one named ``cg_shaper`` defines ``cg_shaper_step_f32``;
+* CMSIS-DSP, which the generated tables are laid out for and which firmware links beside
+  them: its functions all start with ``arm_`` (a design named ``arm_biquad_cascade_df1``
+  would define ``arm_biquad_cascade_df1_init_q31``, and a static library's copy would
+  silently give way to it), so ``arm`` and ``arm_*`` are refused as well;
 * identifiers the language reserves: ``__`` anywhere (C++ compiles the header
   too, inside ``extern "C"``), which a trailing ``_`` would also produce
   (``name__step``); a leading ``_`` is refused by the schema's pattern (lower-case letter first).
@@ -31,10 +35,13 @@ every name the generated files define, so that it cannot drift.
 
 from __future__ import annotations
 
-__all__ = ["RESERVED_RULE", "RUNTIME_PREFIX", "C_KEYWORDS", "reserved_name_reason"]
+__all__ = ["RESERVED_RULE", "RUNTIME_PREFIX", "CMSIS_PREFIX", "C_KEYWORDS", "reserved_name_reason"]
 
 RUNTIME_PREFIX = "cg"
 """The prefix of every file, function, type and macro of ``templates/runtime/`` (``cg_``, ``CG_``)."""
+
+CMSIS_PREFIX = "arm"
+"""The prefix of every CMSIS-DSP function (``arm_biquad_cascade_df2T_f32``, ...)."""
 
 C_KEYWORDS = frozenset("""
     auto break case char const continue default do double else enum extern float for goto if int long
@@ -49,7 +56,8 @@ C_KEYWORDS = frozenset("""
 act as such (``complex``, ``imaginary``, ``noreturn``), and the common extensions ``asm`` and ``fortran``
 (C Annex J.5)."""
 
-RESERVED_RULE = f"not a C keyword, without '__' or a trailing '_', not a name the runtime uses ({RUNTIME_PREFIX}, {RUNTIME_PREFIX}_*)"
+RESERVED_RULE = (f"not a C keyword, without '__' or a trailing '_', that is not a name the runtime uses "
+                 f"({RUNTIME_PREFIX}, {RUNTIME_PREFIX}_*) or CMSIS-DSP uses ({CMSIS_PREFIX}, {CMSIS_PREFIX}_*)")
 """The rule :func:`reserved_name_reason` applies, for the one-line message."""
 
 
@@ -72,6 +80,9 @@ def reserved_name_reason(name: str) -> str | None:
     if name == RUNTIME_PREFIX or name.startswith(RUNTIME_PREFIX + "_"):
         return (f"{name!r} would collide with the runtime's files and symbols "
                 f"({RUNTIME_PREFIX}_f32.c, {RUNTIME_PREFIX}_shaper_step_f32, ...)")
+    if name == CMSIS_PREFIX or name.startswith(CMSIS_PREFIX + "_"):
+        return (f"{name!r} would put the generated functions among CMSIS-DSP's "
+                f"({CMSIS_PREFIX}_biquad_cascade_df1_init_q31, ...)")
     if "__" in name or name.endswith("_"):
         return f"{name!r} would give identifiers with '__', which C and C++ reserve"
     return None
