@@ -111,7 +111,7 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
         "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", spec["runtime"],
                           "cg_float_kernels.inc"],
-        "description": comment_text(design.description or design.name),
+        "description": comment_text(design.description) or design.name,
         "generator_version": __version__, "design_source": comment_text(source_label(design.source)),
         "design_sha256": design.sha256,
         "runtime_version": RUNTIME_VERSION,

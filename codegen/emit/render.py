@@ -4,7 +4,14 @@
 header and source from the target's templates, the hand-written runtime files
 copied verbatim, the build fragments and ``manifest.json`` (the render
 context, the file hashes and sizes). Same design in, same bytes out: no
-timestamps, sorted JSON keys, ``\\n`` line ends.
+timestamps, sorted JSON keys, ``\\n`` line ends, and nothing that depends on
+how the design's path was spelled (the manifest records its base name,
+:func:`codegen.emit.ctext.source_label`).
+
+What a template may print is checked as it prints it (:func:`_finalize`):
+strings, which the contexts build from validated names, escaped free text
+and :mod:`codegen.emit.literals`, and integers that went through ``|fits``
+(checked against the C type they initialize) or ``|text`` (prose in a comment).
 """
 
 from __future__ import annotations

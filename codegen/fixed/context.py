@@ -10,9 +10,8 @@ from __future__ import annotations
 
 from codegen import __version__
 from codegen.design import Design
-from codegen.emit.layout import Field, order_fields, struct_size
 from codegen.emit.ctext import comment_text, source_label
-from codegen.emit.layout import check_shaper_fits
+from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_double, c_int
 from codegen.fixed.tables import FixedTables
 
@@ -173,7 +172,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "macro": macro, "guard": f"{macro}_H",
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
         "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", runtime],
-        "description": comment_text(design.description or design.name),
+        "description": comment_text(design.description) or design.name,
         "generator_version": __version__, "design_source": comment_text(source_label(design.source)),
         "design_sha256": design.sha256, "runtime_version": RUNTIME_VERSION, "runtime_fixed_version": RUNTIME_FIXED_VERSION,
         "state_tag": f"{prefix}_state_{sfx}", "state_type": f"{prefix}_state_{sfx}_t",

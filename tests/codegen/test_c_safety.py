@@ -95,10 +95,17 @@ def _write(tmp_path: Path, label: str, design, target: str) -> Path:
 
 
 # ----------------------------------------------------- descriptions and paths
-@pytest.mark.parametrize("target", ["float32", "q15"])
-def test_hostile_description_stays_inside_its_comment(tmp_path, builtin_text, target):
-    benign = load_design_text(builtin_text.encode(), "d.toml")
-    hostile = load_design_text(_with_description(builtin_text, HOSTILE_TEXT).encode(), "d.toml")
+def _shipped(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_text()
+
+
+@pytest.mark.parametrize("shipped,target", [("pendulum", "float32"), ("pendulum", "q15"), ("qft_example", "float64")])
+def test_hostile_description_stays_inside_its_comment(tmp_path, shipped, target):
+    text = _shipped(shipped)
+    benign = load_design_text(text.encode(), "d.toml")
+    hostile = load_design_text(_with_description(text, HOSTILE_TEXT).encode(), "d.toml")
     a, b = _write(tmp_path, "benign", benign, target), _write(tmp_path, "hostile", hostile, target)
     ctx = render_context(hostile, target)
     header = (b / ctx["file_h"]).read_bytes()
@@ -149,6 +156,11 @@ def test_non_ascii_description_builds_a_pure_ascii_header(tmp_path, builtin_text
         assert "Kran f\\u00fcr Nutzlast \\u2013 3\\u00d7ZVD, Gr\\u00fc\\u00dfe \\U0001f600" in \
             (folder / ctx["file_h"]).read_text()
         _compile(folder)
+
+
+def test_blank_description_falls_back_to_the_name(builtin_text):
+    d = load_design_text(_with_description(builtin_text, " \n\t\u2028 ").encode(), "d.toml")
+    assert generate(d, "float32")["pendulum_f32.h"].decode().splitlines()[1] == " * pendulum_f32.h - pendulum"
 
 
 def test_long_description_is_cut_with_a_note(builtin_text):
