@@ -17,7 +17,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from codegen.cli import main
@@ -116,6 +116,10 @@ def test_hostile_description_stays_inside_its_comment(tmp_path, shipped, target)
 
 
 @given(st.text(max_size=400))
+@example(HOSTILE_TEXT)
+@example("ends in a backslash \\")
+@example("ends in a trigraph ??/")
+@example("x" * 1000 + " ??/")
 @settings(max_examples=300, deadline=None)
 def test_comment_text_is_one_safe_ascii_line(text):
     out = comment_text(text)
@@ -138,11 +142,15 @@ def test_comment_text_leaves_plain_text_alone(text):
 def test_comment_text_compiles_away_completely(tmp_path):
     rng = random.Random(11)
     alphabet = list("*/?\\\n\r\t =()!'<>-#%:ax\x00\x01\x1b\x7f\u00fc\u2028\u20ac\U0001F600\"")
-    texts = [HOSTILE_TEXT] + ["".join(rng.choice(alphabet) for _ in range(rng.randint(1, 60))) for _ in range(400)]
-    body = "".join(f"/* {comment_text(t)} */\n" for t in texts) + "int ok;\n"
+    edges = ["??/", "???/", "??=", "??'", "\\", "*", "/", "*/", "/*", "//", "*??/"]
+    texts = [HOSTILE_TEXT] + [t for e in edges for t in (e, f"a {e}", f"{e} a", f"a{e}")]
+    texts += ["".join(rng.choice(alphabet) for _ in range(rng.randint(1, 60))) for _ in range(400)]
+    # Each text inside a comment's line and at the end of one, as the header's provenance block has it.
+    body = "".join(f"/* {comment_text(t)} */\n/*\n * x - {comment_text(t)}\n *\n */\n" for t in texts) + "int ok;\n"
     (tmp_path / "c.c").write_bytes(body.encode("ascii"))
-    proc = subprocess.run(["gcc", *STRICT, "-c", "c.c"], cwd=tmp_path, capture_output=True, text=True)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    for cc in [c for c in ("gcc", "clang") if shutil.which(c)]:
+        proc = subprocess.run([cc, *STRICT, "-c", "c.c"], cwd=tmp_path, capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stderr == "", (cc, proc.stderr)
     assert _tokens(tmp_path, "c.c").split() == ["int", "ok;"]
 
 
