@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from codegen.errors import ToolchainError
+from codegen.errors import BuildError, ToolchainError
+from codegen.fsfaults import fs_problem
 
 __all__ = ["CModule", "build_module", "cache_dir", "FLOAT_FLAGS", "WARNING_FLAGS"]
 
@@ -108,28 +109,12 @@ def build_module(name: str, cdef: str, source: str, *, sources: dict[str, str] |
     target = folder / f"{modname}{suffix}"
     compiled = False
     if not target.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            for fname, text in {**headers, **sources}.items():
-                (Path(tmp) / fname).write_text(text)
-            ffi = cffi.FFI()
-            ffi.cdef(cdef)
-            ffi.set_source(modname, source, sources=[str(Path(tmp) / f) for f in sources],
-                           include_dirs=[tmp, *include_dirs], extra_compile_args=list(flags),
-                           extra_link_args=list(extra_link_args))
-            old_env = {k: os.environ.get(k) for k in (env or {})}
-            try:
-                os.environ.update(env or {})
-                built = ffi.compile(tmpdir=tmp, verbose=False)
-            except Exception as exc:  # distutils raises CompileError/LinkError (not builtins we can name here)
-                raise ToolchainError(f"cffi build of {name} failed: {exc}") from None
-            finally:
-                for k, v in old_env.items():
-                    if v is None:
-                        os.environ.pop(k, None)
-                    else:
-                        os.environ[k] = v
-            os.replace(built, target)
+        try:
+            _compile(name, cdef, source, sources, headers, include_dirs, flags, extra_link_args, env, modname,
+                     folder, target)
+        except OSError as exc:  # the cache folder cannot be made or written: one line, not a traceback
+            raise BuildError(fs_problem(cache_dir(), exc, "a writable folder for the C build cache (set by "
+                                                           "CODEGEN_CACHE_DIR)").line()) from None
         compiled = True
     spec = importlib.util.spec_from_file_location(modname, target)
     module = sys.modules.get(modname)
@@ -138,3 +123,32 @@ def build_module(name: str, cdef: str, source: str, *, sources: dict[str, str] |
         spec.loader.exec_module(module)
         sys.modules[modname] = module
     return CModule(name=name, ffi=module.ffi, lib=module.lib, path=target, compiled=compiled)
+
+
+def _compile(name, cdef, source, sources, headers, include_dirs, flags, extra_link_args, env, modname, folder,
+             target) -> None:
+    """Compile the module in a scratch folder inside ``folder`` and move the extension to ``target``."""
+    import cffi
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        for fname, text in {**headers, **sources}.items():
+            (Path(tmp) / fname).write_text(text)
+        ffi = cffi.FFI()
+        ffi.cdef(cdef)
+        ffi.set_source(modname, source, sources=[str(Path(tmp) / f) for f in sources],
+                       include_dirs=[tmp, *include_dirs], extra_compile_args=list(flags),
+                       extra_link_args=list(extra_link_args))
+        old_env = {k: os.environ.get(k) for k in (env or {})}
+        try:
+            os.environ.update(env or {})
+            built = ffi.compile(tmpdir=tmp, verbose=False)
+        except Exception as exc:  # distutils raises CompileError/LinkError (not builtins we can name here)
+            raise ToolchainError(f"cffi build of {name} failed: {exc}") from None
+        finally:
+            for k, v in old_env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        os.replace(built, target)

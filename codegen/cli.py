@@ -3,7 +3,8 @@
 Every sub-command validates its whole input first. A bad design file or a bad
 option value prints one line per problem on stderr (field path, value, what was
 expected) and exits with status 2, having written nothing; argparse's own usage
-errors also exit 2.
+errors also exit 2. File-system faults (read-only, permission, not a folder,
+name too long, ...) are one line and exit 2 too.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 
 from codegen import __version__
 from codegen.errors import BuildError, DesignError, ToolchainError
+from codegen.fsfaults import fs_problem
 
 __all__ = ["main", "build_parser"]
 
@@ -65,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAIL
     except BrokenPipeError:  # `codegen design --json | head`
         return EXIT_OK
+    except OSError as exc:  # last line of defence: file-system faults are handled where they happen
+        where = exc.filename if exc.filename is not None else "file system"
+        line = fs_problem(where, exc, "a file-system operation that succeeds").line()
+        print(f"codegen {args.command}: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover

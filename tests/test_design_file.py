@@ -79,7 +79,7 @@ def test_toml_syntax_error_is_one_line(tmp_path, capsys, builtin_text):
 def test_unreadable_file_is_one_line(tmp_path, capsys):
     rc = main(["design", "--design", str(tmp_path / "nope.toml")])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "--design" in err[0]
+    assert rc == 2 and len(err) == 1 and err[0].startswith(f"codegen design: {tmp_path / 'nope.toml'}: got ENOENT")
 
 
 def test_bad_cli_values_exit_2(capsys, tmp_path):

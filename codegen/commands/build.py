@@ -15,9 +15,13 @@ from pathlib import Path
 
 from codegen.design import load_design
 from codegen.emit.render import TARGETS, generate
-from codegen.emit.writer import read_tree, write_tree
+from codegen.emit.writer import check_destination, read_tree, write_tree
 
 HELP = "emit the generated C of a design for a target into OUT/<design>/<target>/ (atomic, reproducible)"
+
+FORCE_HELP = ("also write into a folder that holds files codegen did not write or that were edited since "
+              "(codegen recognizes its folders by their codegen-manifest.sha256): files of the names codegen "
+              "writes are overwritten, the others are left alone")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -25,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="generated", help="output root (default: generated)")
     p.add_argument("--baremetal", action="store_true",
                    help="also write OUT/<design>/<target>-baremetal/<machine>/: the bare-metal test image sources")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
 def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, dict[str, bytes]]:
@@ -41,16 +46,27 @@ def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, 
     return out
 
 
+def _folders(args, design) -> tuple[Path, dict[str, Path]]:
+    """The target folder and, with ``--baremetal``, {machine: image folder}."""
+    from codegen.targets.controller import TARGET_MACHINES
+
+    root = Path(args.out) / design.name
+    machines = TARGET_MACHINES[args.target] if args.baremetal else ()
+    return root / args.target, {m: root / f"{args.target}-baremetal" / m for m in machines}
+
+
 def run(args, out) -> int:
     design = load_design(args.design)
+    folder, machine_folders = _folders(args, design)
+    for f in (folder, *machine_folders.values()):   # refuse a foreign or unwritable folder before any work
+        check_destination(f, force=args.force, option="--out")
     files = generate(design, args.target)     # everything is computed before anything is written
     extra = _baremetal_files(design, args.target, files) if args.baremetal else {}
-    folder = Path(args.out) / design.name / args.target
-    changed = write_tree(folder, files)
+    changed = write_tree(folder, files, force=args.force, option="--out")
     print(f"{folder}: {len(files)} files {'written' if changed else 'unchanged'}")
     for machine, tree in extra.items():
-        sub = Path(args.out) / design.name / f"{args.target}-baremetal" / machine
-        changed = write_tree(sub, tree)
+        sub = machine_folders[machine]
+        changed = write_tree(sub, tree, force=args.force, option="--out")
         sources = " ".join(sorted(n for n in tree if n.endswith(".c") and n != "main.c"))
         print(f"{sub}: {len(tree)} files {'written' if changed else 'unchanged'}; build with "
               f"make SOURCES=\"{sources}\"")

@@ -1,4 +1,8 @@
-"""``codegen check``: regenerate into memory and compare with the committed ``generated/``."""
+"""``codegen check``: regenerate into memory and compare with the committed ``generated/``.
+
+The comparison covers every file ``codegen build`` writes, its manifest
+``codegen-manifest.sha256`` included (regenerated in memory like the rest).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from pathlib import Path
 
 from codegen.design import load_design
 from codegen.emit.render import TARGETS, generate
-from codegen.emit.writer import read_tree
+from codegen.emit.writer import read_tree, with_manifest
 
 HELP = "regenerate every target of the design and diff against the committed generated/ folder"
 
@@ -22,8 +26,8 @@ def run(args, out) -> int:
     stale = 0
     for target in TARGETS:
         folder = Path(args.out) / design.name / target
-        want = generate(design, target)
-        have = read_tree(folder)
+        want = with_manifest(generate(design, target))
+        have = read_tree(folder, option="--out")
         for name in sorted(set(want) | set(have)):
             if want.get(name) == have.get(name):
                 continue

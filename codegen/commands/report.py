@@ -17,13 +17,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", choices=TARGETS, default="float32",
                    help="numeric target of the generated C in the loop (default: float32)")
     p.add_argument("--out", metavar="DIR", default="out/report",
-                   help="output folder, replaced atomically (default: out/report)")
+                   help="output folder: a new path, an empty folder or a report folder codegen wrote, "
+                        "replaced atomically (default: out/report)")
     p.add_argument("--samples", type=int, default=1000, metavar="N",
                    help="Monte Carlo samples over payload mass, M and c (default: 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo sampling (default: 0)")
     p.add_argument("--workers", type=int, default=2, help="processes of the batched simulator (default: 2)")
     p.add_argument("--verify-duration", type=float, default=5.0, metavar="S", dest="verify_duration",
-                   help="length of each run of the shortened equivalence check, s (default: 10)")
+                   help="length of each run of the shortened equivalence check, s (default: %(default)g)")
+    p.add_argument("--force", action="store_true",
+                   help="also write into a folder that holds files codegen did not write or that were edited since "
+                        "(codegen recognizes a report folder by its codegen-manifest.sha256): files of the names the "
+                        "report writes are overwritten, the others are left alone")
 
 
 def run(args, out) -> int:
@@ -34,9 +39,9 @@ def run(args, out) -> int:
     options = ReportOptions(target=args.target, samples=args.samples, seed=args.seed, workers=args.workers,
                             verify_duration_s=args.verify_duration, stream=sys.stderr)
     validate(design, options)       # every bad option or missing table before any work
-    check_out_dir(args.out)
+    check_out_dir(args.out, args.force, "--out")    # a foreign or unwritable folder is refused before any work
     report = build_report(design, options)
-    metrics = write_report(report, args.out)
+    metrics = write_report(report, args.out, args.force, "--out")
     c = metrics["checks"]["square"]
     print(f"{args.out}/index.html, {args.out}/metrics.json: settling {c['settling_unshaped_s']:.3f} s -> "
           f"{c['settling_shaped_s']:.3f} s, peak force {c['peak_force_unshaped_n']:.3f} N -> "

@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+import os
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -14,11 +16,17 @@ from pathlib import Path
 from codegen.design.schema import (ActuatorSpec, Design, EncoderSpec, LimitsSpec, PayloadSpec, PlantSpec, SamplingSpec,
                                    SimulationSpec, parse_design)
 from codegen.errors import DesignError, Problem
+from codegen.fsfaults import fs_problem
 
 __all__ = ["load_design", "load_design_text", "builtin_design_names", "Design", "PlantSpec", "PayloadSpec",
            "SamplingSpec", "EncoderSpec", "ActuatorSpec", "LimitsSpec", "SimulationSpec", "BUILTIN_DEFAULT"]
 
 BUILTIN_DEFAULT = "pendulum"
+MAX_DESIGN_BYTES = 1 << 20
+"""Largest design file read (bytes): the shipped designs are a few KiB; ``/dev/zero`` must not be read forever."""
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
 def builtin_design_names() -> list[str]:
@@ -53,12 +61,56 @@ def load_design(path: str | Path | None = None) -> Design:
     if path is None or (isinstance(path, str) and path.startswith("builtin:")):
         name = BUILTIN_DEFAULT if path is None else path.split(":", 1)[1]
         if name not in builtin_design_names():
-            raise DesignError(Problem("--design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
+            raise DesignError(Problem("design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
         data = (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_bytes()
         return load_design_text(data, f"<builtin:{name}>")
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise DesignError(Problem("--design", str(path), f"a readable design file ({exc.strerror})")) from None
+    data = _read_design_file(p)
     return load_design_text(data, str(p))
+
+
+def _not_regular(path: Path, mode: int) -> DesignError:
+    kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    return DesignError(fs_problem(path, kind, "a regular design file"))
+
+
+def _read_design_file(path: Path) -> bytes:
+    """The bytes of a design file: a regular file of at most :data:`MAX_DESIGN_BYTES`, read in bounded time.
+
+    The type is checked before opening (a FIFO would block, a device never end)
+    and again on the open descriptor, which is opened non-blocking.
+    """
+    def unreadable(exc: OSError) -> DesignError:
+        return DesignError(fs_problem(path, exc, "a readable design file"))
+
+    too_big = f"a design file of at most {MAX_DESIGN_BYTES} bytes"
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise unreadable(exc) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise _not_regular(path, st.st_mode)
+    if st.st_size > MAX_DESIGN_BYTES:
+        raise DesignError(fs_problem(path, f"{st.st_size} bytes", too_big))
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise unreadable(exc) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _not_regular(path, st.st_mode)
+        chunks, size = [], 0
+        while size <= MAX_DESIGN_BYTES:
+            chunk = os.read(fd, MAX_DESIGN_BYTES + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise unreadable(exc) from None
+    finally:
+        os.close(fd)
+    if size > MAX_DESIGN_BYTES:
+        raise DesignError(fs_problem(path, "more bytes than when it was opened", too_big))
+    return b"".join(chunks)

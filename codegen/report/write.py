@@ -1,21 +1,24 @@
 """Write a computed report into a folder, atomically.
 
-Everything goes into a temporary sibling folder first (figures, generated C,
-``index.html``, ``metrics.json``); only when all of it is written is the
-folder renamed into place, replacing a previous report there. A failure leaves
-the destination as it was.
+Everything is drawn and rendered into a scratch folder first (figures,
+generated C, ``index.html``, ``metrics.json``); only when all of it exists is
+it written into the destination by :func:`codegen.emit.writer.write_tree`,
+which swaps the new set in atomically with a manifest of the files and their
+hashes. A previous report is recognized by that manifest: the destination must
+be a new path, an empty folder or a report folder codegen wrote and nobody
+edited; a folder holding anything else is refused (nothing is deleted) unless
+``force`` is given, and then the files beside the report are left alone. A
+failure leaves the destination as it was.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from codegen.errors import DesignError, Problem
+from codegen.emit.writer import check_destination, read_tree, write_tree
 
 __all__ = ["write_report", "check_out_dir", "draw_figures", "REPORT_FILES", "SECTIONS"]
 
@@ -25,20 +28,15 @@ SECTIONS = (("plant", "plant"), ("qft", "qft"), ("shaper", "shaper"), ("closed_l
 """(Report attribute, metrics.json key) of each section, in page order."""
 
 
-def check_out_dir(out) -> None:
-    """Raise :class:`DesignError` unless ``out`` is a new path, an empty folder or a previous report folder."""
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise DesignError(Problem("--out", str(out), "a folder path (this is an existing file)"))
-    if p.is_dir() and any(p.iterdir()) and not all((p / f).is_file() for f in REPORT_FILES):
-        raise DesignError(Problem("--out", str(out), "a new path, an empty folder or a previous report folder "
-                                                     "(this folder holds other files)"))
-    parent = p.resolve().parent
-    probe = parent
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK):
-        raise DesignError(Problem("--out", str(out), f"a path in a writable folder ({probe} is not writable)"))
+def check_out_dir(out, force: bool = False, option: str | None = None) -> None:
+    """Raise :class:`~codegen.errors.BuildError` unless ``out`` can take a report; nothing is written.
+
+    ``out`` must be a new path, an empty folder or a report folder codegen
+    wrote (its manifest lists every file and the bytes are unchanged); with
+    ``force`` also a folder holding other files. ``option`` is the CLI option
+    named in the problem (``--out``).
+    """
+    check_destination(Path(out), force=force, option=option)
 
 
 _REPORT = None  # the report being drawn, inherited by forked plot workers
@@ -69,36 +67,22 @@ def draw_figures(report, folder: Path, workers: int = 1) -> dict:
             _REPORT = None
     else:
         drawn = {attr: getattr(report, attr).plot(folder) for attr, _ in SECTIONS}
-    for png in folder.iterdir():
-        os.chmod(png, 0o644)
     return {key: drawn[attr] for attr, key in SECTIONS}
 
 
-def _swap_into_place(tmp: Path, out: Path) -> None:
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.rmdir(old)
-        os.rename(out, old)
-        try:
-            os.rename(tmp, out)
-        except BaseException:
-            os.rename(old, out)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(tmp, out)
+def write_report(report, out, force: bool = False, option: str | None = None) -> dict:
+    """Draw the figures and write the report into ``out``; returns the metrics object written.
 
-
-def write_report(report, out) -> dict:
-    """Draw the figures and write the report into ``out``; returns the metrics object written."""
+    Files get the umask's modes. See :func:`check_out_dir` for which folders are
+    accepted and what ``force`` does.
+    """
     from codegen.report.html import render_page
     from codegen.report.metrics import report_metrics
 
     out = Path(out)
-    check_out_dir(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    check_out_dir(out, force, option)
+    with tempfile.TemporaryDirectory(prefix="codegen-report-") as scratch:
+        tmp = Path(scratch)
         t0 = time.perf_counter()
         fig_dir = tmp / "figures"
         fig_dir.mkdir()
@@ -114,9 +98,6 @@ def write_report(report, out) -> dict:
         metrics = report_metrics(report, figures, timing)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, allow_nan=False) + "\n")
         (tmp / "index.html").write_text(render_page(metrics), encoding="utf-8")
-        os.chmod(tmp, 0o755)
-        _swap_into_place(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        files = read_tree(tmp)
+    write_tree(out, files, force=force, option=option)
     return metrics

@@ -32,7 +32,7 @@ def test_bad_design_file(tmp_path, capsys):
 
 def test_missing_design_file(tmp_path, capsys):
     status, _, err = _run(capsys, "--design", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "out"))
-    assert status == 2 and len(err.strip().splitlines()) == 1 and "--design" in err
+    assert status == 2 and len(err.strip().splitlines()) == 1 and f"{tmp_path / 'nope.toml'}: got ENOENT" in err
     assert not (tmp_path / "out").exists()
 
 
@@ -72,59 +72,64 @@ def test_out_must_not_be_a_file_or_a_foreign_folder(tmp_path, capsys):
     foreign.mkdir()
     (foreign / "main.c").write_text("int main(void) { return 0; }\n")
     status, _, err = _run(capsys, "--out", str(foreign))
-    assert status == 2 and "other files" in err
+    assert status == 2 and f"{foreign}: got main.c, expected" in err and "--force" in err
     assert sorted(p.name for p in foreign.iterdir()) == ["main.c"]
 
 
 class _Section:
-    def __init__(self, fail=False):
+    def __init__(self, fail=False, png="x.png"):
         self.fail = fail
+        self.png = png
         self.monte_carlo = types.SimpleNamespace(timing=lambda: {"batch_s": 0.0})
 
     def plot(self, folder):
         if self.fail:
             raise RuntimeError("drawing failed")
-        (folder / "x.png").write_bytes(b"\x89PNG")
+        (folder / self.png).write_bytes(b"\x89PNG")
         return []
 
 
-def _fake_report(fail=False):
-    sections = {k: _Section(fail and k == "payload") for k in ("plant", "qft", "shaper", "closed_loop", "payload")}
+def _fake_report(fail=False, png="x.png"):
+    sections = {k: _Section(fail and k == "payload", png) for k in ("plant", "qft", "shaper", "closed_loop", "payload")}
     return types.SimpleNamespace(options=types.SimpleNamespace(target="float32", workers=1), timing_s={}, started=0.0,
                                  firmware=types.SimpleNamespace(plot=lambda folder: [], file_bytes={"a.h": b"x"}),
                                  **sections)
 
 
-def test_write_replaces_a_previous_report_atomically(tmp_path, monkeypatch):
+@pytest.fixture
+def fake_pages(monkeypatch):
+    """The page and metrics of a report, without computing one: ``pages[0]`` is the next index.html."""
     from codegen.report import html, metrics
+
+    pages = ["<html>old</html>"]
+    monkeypatch.setattr(metrics, "report_metrics", lambda report, figures, timing: {"n": 1})
+    monkeypatch.setattr(html, "render_page", lambda m: pages[0])
+    return pages
+
+
+def test_write_replaces_a_previous_report_atomically(tmp_path, fake_pages):
     from codegen.report.write import write_report
 
-    monkeypatch.setattr(metrics, "report_metrics", lambda report, figures, timing: {"n": 1})
-    monkeypatch.setattr(html, "render_page", lambda m: "<html>new</html>")
     out = tmp_path / "rep"
-    out.mkdir()
-    (out / "index.html").write_text("<html>old</html>")
-    (out / "metrics.json").write_text("{}")
-    (out / "stale.png").write_text("old figure")
+    write_report(_fake_report(png="stale.png"), out)
+    assert (out / "figures" / "stale.png").exists()
+    fake_pages[0] = "<html>new</html>"
     write_report(_fake_report(), out)
-    assert (out / "index.html").read_text() == "<html>new</html>" and not (out / "stale.png").exists()
+    assert (out / "index.html").read_text() == "<html>new</html>" and not (out / "figures" / "stale.png").exists()
     assert (out / "generated" / "float32" / "a.h").read_bytes() == b"x"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]       # no temporary or old folder left
 
 
-def test_a_failure_while_writing_leaves_the_previous_report(tmp_path, monkeypatch):
-    from codegen.report import html, metrics
+def test_a_failure_while_writing_leaves_the_previous_report(tmp_path, fake_pages):
     from codegen.report.write import write_report
 
-    monkeypatch.setattr(metrics, "report_metrics", lambda report, figures, timing: {"n": 1})
-    monkeypatch.setattr(html, "render_page", lambda m: "<html>new</html>")
     out = tmp_path / "rep"
-    out.mkdir()
-    (out / "index.html").write_text("<html>old</html>")
-    (out / "metrics.json").write_text("{}")
+    write_report(_fake_report(), out)
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    fake_pages[0] = "<html>new</html>"
     with pytest.raises(RuntimeError, match="drawing failed"):
         write_report(_fake_report(fail=True), out)
-    assert (out / "index.html").read_text() == "<html>old</html>"
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
     with pytest.raises(RuntimeError):
         write_report(_fake_report(fail=True), tmp_path / "new")
