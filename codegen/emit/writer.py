@@ -236,8 +236,9 @@ def check_destination(folder: Path, *, force: bool = False, option: str | None =
                 raise _refuse(shown, "a file", "a folder", option)
             raise _refuse(shown, "a path under a file", f"a path under folders only ({probe} is a file)", option)
         if not os.access(probe, os.W_OK | os.X_OK):
-            raise _refuse(shown, "a path in a folder that is not writable",
-                          f"a path in a writable folder ({probe} is not writable)", option)
+            code = errno.EROFS if os.statvfs(probe).f_flag & os.ST_RDONLY else errno.EACCES
+            raise _refuse(shown, OSError(code, os.strerror(code)), f"a path in a writable folder ({probe} is not "
+                                                                   f"writable)", option)
         if probe == folder and not force:
             foreign = foreign_files(folder)
             if foreign:
