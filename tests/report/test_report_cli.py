@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import types
 
 import pytest
@@ -134,3 +135,105 @@ def test_a_failure_while_writing_leaves_the_previous_report(tmp_path, fake_pages
     with pytest.raises(RuntimeError):
         write_report(_fake_report(fail=True), tmp_path / "new")
     assert not (tmp_path / "new").exists()
+
+
+def _no_computation(monkeypatch):
+    import codegen.report
+
+    monkeypatch.setattr(codegen.report, "build_report", lambda *a, **k: pytest.fail("computed before refusing"))
+
+
+def _tree(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
+
+
+def test_a_folder_with_an_old_report_and_a_user_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    _no_computation(monkeypatch)
+    out = tmp_path / "thesis"
+    out.mkdir()
+    (out / "index.html").write_text("<html>old</html>")
+    (out / "metrics.json").write_text("{}")
+    (out / "thesis.tex").write_text("\\documentclass{book}")
+    before = _tree(tmp_path)
+    status, stdout, err = _run(capsys, "--out", str(out))
+    lines = err.strip().splitlines()
+    assert status == 2 and stdout == "" and len(lines) == 1 and "Traceback" not in err
+    assert lines[0].startswith(f"codegen report: {out}: got index.html, metrics.json, thesis.tex, expected a new path")
+    assert "--force" in lines[0] and _tree(tmp_path) == before
+
+
+def test_out_dot_in_a_user_folder_is_refused_at_once(tmp_path, capsys, monkeypatch):
+    _no_computation(monkeypatch)
+    (tmp_path / "index.html").write_text("<html>mine</html>")
+    (tmp_path / "metrics.json").write_text("{}")
+    (tmp_path / "thesis.tex").write_text("mine")
+    before = _tree(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    status, _, err = _run(capsys, "--out", ".")
+    assert status == 2 and len(err.strip().splitlines()) == 1
+    assert err.startswith("codegen report: .: got index.html, metrics.json, thesis.tex, expected")
+    assert _tree(tmp_path) == before
+
+
+def test_an_edited_report_file_is_refused(tmp_path, capsys, monkeypatch, fake_pages):
+    from codegen.report.write import write_report
+
+    out = tmp_path / "rep"
+    write_report(_fake_report(), out)
+    (out / "index.html").write_text("<html>my notes</html>")
+    _no_computation(monkeypatch)
+    status, _, err = _run(capsys, "--out", str(out))
+    assert status == 2 and f"{out}: got index.html, expected" in err
+    assert (out / "index.html").read_text() == "<html>my notes</html>"
+
+
+def _fake_run(monkeypatch, fake_pages):
+    import codegen.report
+    from codegen.report import metrics
+
+    square = {"settling_unshaped_s": 1.0, "settling_shaped_s": 0.5, "peak_force_unshaped_n": 2.0,
+              "peak_force_shaped_n": 1.0}
+    monkeypatch.setattr(metrics, "report_metrics", lambda report, figures, timing: {"checks": {"square": square}})
+    monkeypatch.setattr(codegen.report, "build_report", lambda design, options: _fake_report())
+
+
+def test_force_writes_beside_user_files_and_never_deletes_them(tmp_path, capsys, monkeypatch, fake_pages):
+    _fake_run(monkeypatch, fake_pages)
+    out = tmp_path / "thesis"
+    out.mkdir()
+    (out / "thesis.tex").write_text("mine")
+    (out / "index.html").write_text("<html>mine</html>")
+    status, _, err = _run(capsys, "--out", str(out), "--force")
+    assert status == 0, err
+    assert (out / "thesis.tex").read_text() == "mine" and (out / "index.html").read_text() == "<html>old</html>"
+    assert (out / "figures" / "x.png").is_file() and (out / "codegen-manifest.sha256").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["thesis"]
+
+
+@pytest.mark.parametrize("umask, dir_mode, file_mode", [(0o022, 0o755, 0o644), (0o027, 0o750, 0o640)])
+def test_report_files_get_the_umask_modes(tmp_path, fake_pages, umask, dir_mode, file_mode):
+    import stat
+
+    from codegen.report.write import write_report
+
+    old = os.umask(umask)
+    try:
+        write_report(_fake_report(), tmp_path / "rep")
+    finally:
+        os.umask(old)
+    entries = [tmp_path / "rep", *(tmp_path / "rep").rglob("*")]
+    assert any(p.suffix == ".png" for p in entries)
+    for p in entries:
+        assert stat.S_IMODE(p.stat().st_mode) == (dir_mode if p.is_dir() else file_mode), p
+
+
+def test_help_states_the_real_defaults(capsys):
+    from codegen.commands import report
+
+    with pytest.raises(SystemExit):
+        main(["report", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    parser = __import__("argparse").ArgumentParser()
+    report.add_arguments(parser)
+    default = parser.get_default("verify_duration")
+    assert f"equivalence check, s (default: {default:g})" in text and "--force" in text
