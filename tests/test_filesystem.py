@@ -170,14 +170,14 @@ def test_check_with_an_unreadable_generated_file(shared_tmp):
                                       f"file (given by --out)")
 
 
-def test_simulate_with_a_cache_under_a_file(tmp_path, capsys, monkeypatch):
+def test_simulate_with_a_cache_under_a_file(tmp_path):
     (tmp_path / "file").write_text("keep")
     cache = tmp_path / "file" / "cache"
-    monkeypatch.setenv("CODEGEN_CACHE_DIR", str(cache))
-    status, out, err = _cli(capsys, "simulate", "--duration", "0.01")
-    assert status == 2 and out == ""
-    assert _one_line(err).startswith(f"codegen simulate: {cache}: got ENOTDIR (Not a directory), expected a "
-                                     f"writable folder for the C build cache")
+    # a fresh process: this one may hold the compiled plant already
+    proc = _subprocess(["simulate", "--duration", "0.01"], env={"CODEGEN_CACHE_DIR": str(cache)})
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert _one_line(proc.stderr).startswith(f"codegen simulate: {cache}: got ENOTDIR (Not a directory), expected a "
+                                             f"writable folder for the C build cache")
     assert (tmp_path / "file").read_text() == "keep"
 
 
@@ -191,6 +191,19 @@ def test_simulate_with_a_read_only_cache(shared_tmp):
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert _one_line(proc.stderr).startswith(f"codegen simulate: {cache}: got EACCES (Permission denied)")
     assert list(cache.iterdir()) == []
+
+
+def test_simulate_plot_path_is_checked_before_the_run(tmp_path, capsys, monkeypatch):
+    import firmware_sim.harness
+
+    monkeypatch.setattr(firmware_sim.harness, "simulate", lambda *a, **k: pytest.fail("ran before refusing"))
+    (tmp_path / "f").write_text("keep")
+    long_name = tmp_path / ("n" * 300 + ".png")
+    for plot, found in [(tmp_path / "f" / "a.png", "got ENOTDIR (Not a directory)"),
+                        (long_name, "got ENAMETOOLONG (File name too long)")]:
+        status, _, err = _cli(capsys, "simulate", "--plot", str(plot))
+        assert status == 2 and _one_line(err).startswith(f"codegen simulate: {plot}: {found}, expected")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
 
 
 # -- --design -------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 
 from codegen.design import load_design
 from codegen.errors import DesignError, Problem
@@ -47,6 +48,30 @@ def _check_args(args, design) -> None:
         raise DesignError(problems)
 
 
+def _check_plot_path(path: str) -> None:
+    """A ``--plot`` that cannot be written is refused before the simulation runs."""
+    from codegen.fsfaults import fs_problem
+
+    try:
+        try:
+            os.lstat(path)      # a name too long is refused here, not after the simulation
+        except FileNotFoundError:
+            pass
+        if os.path.lexists(path) and not os.path.isfile(path):
+            raise DesignError(fs_problem(path, "not a regular file", "a PNG file path (given by --plot)"))
+        probe = os.path.dirname(os.path.abspath(path))
+        while not os.path.lexists(probe):
+            probe = os.path.dirname(probe)
+        if not os.path.isdir(probe):
+            raise DesignError(fs_problem(path, "a path under a file", f"a path under folders only ({probe} is a "
+                                                                      f"file) (given by --plot)"))
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise DesignError(fs_problem(path, "a path in a folder that is not writable",
+                                         "a path in a writable folder (given by --plot)"))
+    except OSError as exc:
+        raise DesignError(fs_problem(path, exc, "a PNG file path codegen can write (given by --plot)")) from None
+
+
 def run(args, out) -> int:
     from codegen.controllers import make_controller
     from firmware_sim.harness import simulate
@@ -54,6 +79,8 @@ def run(args, out) -> int:
 
     design = load_design(args.design)
     _check_args(args, design)
+    if args.plot is not None:
+        _check_plot_path(args.plot)
     sim = design.simulation
     scenario = make_scenario(args.scenario, period_s=design.sampling.control_period_s,
                              duration_s=args.duration or sim.duration_s, amplitude_m=args.amplitude or sim.amplitude_m,
