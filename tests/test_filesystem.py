@@ -104,8 +104,8 @@ def test_build_into_proc(capsys):
 def _unshare_ok() -> str | None:
     if shutil.which("unshare") is None:
         return "no unshare(1)"
-    probe = subprocess.run(["unshare", "-rm", "sh", "-c", "mount -t tmpfs -o ro tmpfs /mnt 2>&1 || "
-                            "mount -t tmpfs -o ro tmpfs /tmp 2>&1"], capture_output=True, text=True)
+    mount = "mount -t tmpfs -o ro tmpfs /mnt 2>&1 || mount -t tmpfs -o ro tmpfs /tmp 2>&1"
+    probe = subprocess.run(["unshare", "-rm", "sh", "-c", mount], capture_output=True, text=True, check=False)
     return None if probe.returncode == 0 else f"cannot mount a read-only tmpfs in a user namespace: {probe.stdout}"
 
 

@@ -93,7 +93,8 @@ def _read_design_file(path: Path) -> bytes:
     if st.st_size > MAX_DESIGN_BYTES:
         raise DesignError(fs_problem(path, f"{st.st_size} bytes", too_big))
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0))
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(path, flags)
     except OSError as exc:
         raise unreadable(exc) from None
     try:
