@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 __all__ = ["plot_run", "save_figure"]
@@ -15,8 +15,9 @@ def save_figure(fig, path) -> None:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
+    # os.open with 0o666 rather than mkstemp (0600): the PNG gets the umask's mode.
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(8)}.png"
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     try:
         # No timestamp in the PNG metadata: the same run gives the same bytes.
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})

@@ -268,6 +268,22 @@ def test_build_gives_the_umask_modes(tmp_path, capsys, umask, dir_mode, file_mod
         assert stat.S_IMODE(p.stat().st_mode) == want, (p, oct(p.stat().st_mode))
 
 
+@pytest.mark.parametrize("umask, file_mode", [(0o022, 0o644), (0o027, 0o640)])
+def test_plots_get_the_umask_modes(tmp_path, capsys, umask, file_mode):
+    old = os.umask(umask)
+    try:
+        status, _, err = _cli(capsys, "simulate", "--duration", "1", "--plot", str(tmp_path / "run.png"))
+        assert status == 0, err
+        status, _, err = _cli(capsys, "design", "--design", "builtin:qft_example", "--plot", str(tmp_path / "qft"))
+        assert status == 0, err
+    finally:
+        os.umask(old)
+    pngs = [tmp_path / "run.png", *(tmp_path / "qft").glob("*.png")]
+    assert len(pngs) > 1
+    for p in pngs:
+        assert stat.S_IMODE(p.stat().st_mode) == file_mode, (p, oct(p.stat().st_mode))
+
+
 # -- ownership: only what codegen wrote is replaced -----------------------------------------------
 
 

@@ -11,7 +11,7 @@ time responses (Fig 9d-f). Every function returns a
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 
 import numpy as np
 
@@ -295,7 +295,9 @@ def write_png(fig, path, dpi: int = 120) -> str:
     """Save a figure as PNG atomically: a temporary file in the same folder, then ``os.replace``."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=folder)
+    # os.open with 0o666 rather than mkstemp (0600): the PNG gets the umask's mode.
+    tmp = os.path.join(folder, f".tmp-{secrets.token_hex(8)}.png")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         with os.fdopen(fd, "wb") as fh:
             fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
