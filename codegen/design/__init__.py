@@ -37,7 +37,24 @@ def load_design_text(data: bytes, source: str) -> Design:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(Problem(source, str(exc), "valid TOML")) from None
-    return parse_design(document, source=source, data=data)
+    except ValueError as exc:
+        # tomllib converts integers with int(): one of more than sys.get_int_max_str_digits()
+        # (4300) digits raises ValueError, not TOMLDecodeError.
+        raise DesignError(Problem(source, _first_line(exc), "valid TOML with integers of at most 4300 digits")) from None
+    except RecursionError:
+        # tomllib parses nested arrays and inline tables recursively.
+        raise DesignError(Problem(source, "arrays or inline tables nested too deeply",
+                                  "valid TOML nested at most a few hundred levels")) from None
+    try:
+        return parse_design(document, source=source, data=data)
+    except RecursionError:
+        # A value nested almost to the interpreter's limit passes tomllib but not repr() or a walk.
+        raise DesignError(Problem(source, "arrays or inline tables nested too deeply",
+                                  "a design file nested at most a few hundred levels")) from None
+
+
+def _first_line(exc: BaseException) -> str:
+    return str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
 
 
 def load_design(path: str | Path | None = None) -> Design:

@@ -20,7 +20,7 @@ from typing import Any
 
 from codegen.errors import DesignError, Problem
 
-__all__ = ["Reader", "REQUIRED"]
+__all__ = ["Reader", "REQUIRED", "is_finite_number"]
 
 
 class _Required:
@@ -33,6 +33,21 @@ REQUIRED: Any = _Required()
 
 def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def is_finite_number(value: object) -> bool:
+    """Whether ``value`` is an int or float (not a bool) that converts to a finite float.
+
+    TOML integers are unbounded: one beyond the float range (about 1.8e308) is
+    not a number the engines can use, and ``math.isfinite`` would raise
+    OverflowError on it rather than answer.
+    """
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _bounds_text(gt, ge, lt, le) -> str:
@@ -113,7 +128,7 @@ class Reader:
         present, value = self._get(key, default, expected)
         if not present:
             return value
-        if not _is_number(value) or not math.isfinite(value) or not _in_bounds(float(value), gt, ge, lt, le):
+        if not is_finite_number(value) or not _in_bounds(float(value), gt, ge, lt, le):
             self.problem(key, value, expected)
             return None
         return float(value)
@@ -185,7 +200,7 @@ class Reader:
             return value
         ok = isinstance(value, list) and len(value) >= min_len and (max_len is None or len(value) <= max_len)
         if ok:
-            ok = all(_is_number(v) and math.isfinite(v) and _in_bounds(float(v), gt, ge, lt, le) for v in value)
+            ok = all(is_finite_number(v) and _in_bounds(float(v), gt, ge, lt, le) for v in value)
         if ok and increasing:
             ok = all(b > a for a, b in zip(value, value[1:]))
         if not ok:

@@ -13,6 +13,7 @@ import hashlib
 from dataclasses import dataclass, field
 from typing import Any
 
+from codegen.design.physics import check_physics
 from codegen.design.reader import Reader
 from codegen.design.tfspec import read_tf
 from codegen.errors import Problem
@@ -27,6 +28,17 @@ __all__ = [
 NAME_PATTERN = r"[a-z][a-z0-9_]{0,30}"
 PLANT_MODELS = ("pendulum2",)
 DISCRETIZATION_METHODS = ("tustin", "zoh", "matched")
+
+# Ranges of the physical fields (see README "Design-file limits"). They keep the linear
+# algebra of the pendulum model well conditioned (the mass matrix mixes kg, kg m and
+# kg m^2: twelve decades between its entries are still far from float64's sixteen) and
+# every figure the tool prints within float range. Outside them lies a typing error,
+# not a crane: a milligram to a thousand tonnes, a micrometre to a kilometre.
+MAGNITUDE_RANGE = (1e-6, 1e6)        # masses (kg), inertias (kg m^2), lengths (m), friction (SI)
+GRAVITY_RANGE_M_S2 = (1e-3, 1e3)     # m/s^2: from a small asteroid to beyond any planet
+MIN_CONTROL_PERIOD_S = 1e-6          # s: 1 MHz; faster loops are not what this tool models
+RANGE_LIMIT_M = 1e3                  # m: reference and travel ranges within +-1 km
+MIN_FORCE_CODES = 16                 # DAC codes the force limit must span in each direction
 
 
 @dataclass(frozen=True)
@@ -250,14 +262,16 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
         for name in PendulumParameters.names():
             unit = PARAMETER_UNITS[name]
             # Friction may be zero; masses, inertias, lengths and g must be positive.
+            lo, hi = GRAVITY_RANGE_M_S2 if name == "g" else MAGNITUDE_RANGE
             if name in ("c", "c1", "c2"):
-                values[name] = pr.number(name, unit=unit, ge=0)
+                values[name] = pr.number(name, unit=unit, ge=0, le=hi)
             else:
-                values[name] = pr.number(name, unit=unit, gt=0)
+                values[name] = pr.number(name, unit=unit, ge=lo, le=hi)
     payload = None
     py = r.section("payload", required=False)
     if py is not None:
-        rng = py.number_list("mass_range_kg", unit="kg", min_len=2, max_len=2, gt=0)
+        rng = py.number_list("mass_range_kg", unit="kg", min_len=2, max_len=2, ge=MAGNITUDE_RANGE[0],
+                             le=MAGNITUDE_RANGE[1])
         if rng is not None and rng[0] > rng[1]:
             py.problem("mass_range_kg", rng, "[min, max] with min <= max (kg)")
             rng = None
@@ -276,7 +290,7 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
 def _parse_sampling(r: Reader | None) -> SamplingSpec | None:
     if r is None:
         return None
-    period = r.number("control_period_s", unit="s", gt=0, le=1.0)
+    period = r.number("control_period_s", unit="s", ge=MIN_CONTROL_PERIOD_S, le=1.0)
     method = r.string("method", default="tustin", choices=DISCRETIZATION_METHODS)
     prewarp = r.number("prewarp_rad_s", unit="rad/s", default=None, gt=0)
     if period is None or method is None:
@@ -292,7 +306,7 @@ def _parse_encoder(r: Reader | None) -> EncoderSpec | None:
         return None
     cpr = r.integer("counts_per_rev", unit="lines per revolution", ge=1, le=1 << 24)
     quad = r.integer("quadrature", choices=(1, 2, 4))
-    lead = r.number("lead_m_per_rev", unit="m per revolution", gt=0)
+    lead = r.number("lead_m_per_rev", unit="m per revolution", gt=0, le=RANGE_LIMIT_M)
     bits = r.integer("counter_bits", choices=(16, 32))
     if None in (cpr, quad, lead, bits):
         return None
@@ -302,10 +316,10 @@ def _parse_encoder(r: Reader | None) -> EncoderSpec | None:
 def _parse_actuator(r: Reader | None) -> ActuatorSpec | None:
     if r is None:
         return None
-    limit = r.number("force_limit_n", unit="N", gt=0)
+    limit = r.number("force_limit_n", unit="N", gt=0, le=MAGNITUDE_RANGE[1])
     bits = r.integer("dac_bits", ge=8, le=24)
-    rng = r.number_list("dac_range_v", unit="V", min_len=2, max_len=2, increasing=True)
-    gain = r.number("amplifier_gain_n_per_v", unit="N/V", gt=0)
+    rng = r.number_list("dac_range_v", unit="V", min_len=2, max_len=2, increasing=True, ge=-1e3, le=1e3)
+    gain = r.number("amplifier_gain_n_per_v", unit="N/V", ge=MAGNITUDE_RANGE[0], le=MAGNITUDE_RANGE[1])
     if None in (limit, bits, rng, gain):
         return None
     spec = ActuatorSpec(limit, bits, (rng[0], rng[1]), gain)
@@ -317,6 +331,14 @@ def _parse_actuator(r: Reader | None) -> ActuatorSpec | None:
                   f"a limit the DAC can output: at {gain:g} N/V it needs +-{v_needed:g} V, "
                   f"the DAC gives [{rng[0]:g}, {v_top:g}] V")
         return None
+    # Fewer codes than this make the force command a coarse staircase: with 16 codes per
+    # direction one code is already 6 % of the limit, and the loop's small-signal
+    # behaviour (the whole of the settling) lives in the lowest codes.
+    if limit < MIN_FORCE_CODES * spec.newtons_per_code:
+        r.problem("force_limit_n", limit,
+                  f"a limit of at least {MIN_FORCE_CODES} DAC codes ({MIN_FORCE_CODES} x "
+                  f"{spec.newtons_per_code:.6g} N per code = {MIN_FORCE_CODES * spec.newtons_per_code:.6g} N)")
+        return None
     return spec
 
 
@@ -325,10 +347,14 @@ def _parse_limits(r: Reader | None) -> LimitsSpec | None:
         return LimitsSpec()
     d = LimitsSpec()
     ref = r.number_list("reference_range_m", unit="m", min_len=2, max_len=2, increasing=True,
-                        default=list(d.reference_range_m))
+                        default=list(d.reference_range_m), ge=-RANGE_LIMIT_M, le=RANGE_LIMIT_M)
     travel = r.number_list("travel_range_m", unit="m", min_len=2, max_len=2, increasing=True,
-                           default=list(d.travel_range_m))
+                           default=list(d.travel_range_m), ge=-RANGE_LIMIT_M, le=RANGE_LIMIT_M)
     if ref is None or travel is None:
+        return None
+    # The measured position is clamped to the travel: a reference outside it can never be reached.
+    if ref[0] < travel[0] or ref[1] > travel[1]:
+        r.problem("reference_range_m", ref, f"a range inside limits.travel_range_m = {travel!r} (m)")
         return None
     return LimitsSpec((ref[0], ref[1]), (travel[0], travel[1]))
 
@@ -338,8 +364,8 @@ def _parse_simulation(r: Reader | None, counter_bits: int | None) -> SimulationS
         return SimulationSpec()
     d = SimulationSpec()
     duration = r.number("duration_s", unit="s", default=d.duration_s, gt=0, le=1e5)
-    amplitude = r.number("amplitude_m", unit="m", default=d.amplitude_m, gt=0)
-    period = r.number("square_period_s", unit="s", default=d.square_period_s, gt=0)
+    amplitude = r.number("amplitude_m", unit="m", default=d.amplitude_m, gt=0, le=RANGE_LIMIT_M)
+    period = r.number("square_period_s", unit="s", default=d.square_period_s, gt=0, le=1e5)
     sub = r.integer("rk4_substeps", default=d.rk4_substeps, ge=1, le=1000)
     top = (1 << counter_bits) - 1 if counter_bits else (1 << 32) - 1
     start = r.integer("encoder_start_count", unit="counts", default=d.encoder_start_count, ge=0, le=top)
@@ -384,11 +410,15 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     pre_r = root.section("prefilter", required=False)
     prefilter = read_tf(pre_r) if pre_r is not None else (TF.gain(1.0) if controller is not None else None)
 
-    sampling = _parse_sampling(root.section("sampling", required=plant_r is not None)) or SamplingSpec()
+    sampling_r = root.section("sampling", required=plant_r is not None)
+    sampling_read = _parse_sampling(sampling_r)
+    sampling = sampling_read or SamplingSpec()
     sensor = root.section("sensor", required=plant_r is not None)
-    encoder = _parse_encoder(sensor.section("encoder") if sensor is not None else None) or EncoderSpec()
+    encoder_read = _parse_encoder(sensor.section("encoder") if sensor is not None else None)
+    encoder = encoder_read or EncoderSpec()
     actuator = _parse_actuator(root.section("actuator", required=plant_r is not None)) or ActuatorSpec()
-    limits = _parse_limits(root.section("limits", required=False)) or LimitsSpec()
+    limits_read = _parse_limits(root.section("limits", required=False))
+    limits = limits_read or LimitsSpec()
     simulation = _parse_simulation(root.section("simulation", required=False), encoder.counter_bits)
 
     qft = None
@@ -412,6 +442,16 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     if plant_r is None and qft_r is None:
         root.problems.append(Problem("plant", Problem.MISSING, "a [plant] table, or a [qft] table for a QFT-only design"))
     root.finish()
+    # Fields against each other, each only when it parsed (a bad field is already reported);
+    # a QFT-only design has no hardware, so its default sampling, sensor and limits are not checked.
+    hardware = plant_r is not None
+    check_physics(document=document, report=lambda path, value, expected: root.problems.append(
+                      Problem(path, value, expected)),
+                  plant=plant, controller=controller, prefilter=prefilter if pre_r is not None else None,
+                  sampling=sampling_read if (hardware or sampling_r is not None) else None,
+                  encoder=encoder_read if hardware else None, limits=limits_read if hardware else None,
+                  simulation=simulation if hardware else None, fixed_point=fixed_point if hardware else None,
+                  qft=qft)
     root.raise_if_problems()
     return Design(
         name=name, description=description or "", source=source, sha256=hashlib.sha256(data).hexdigest(),

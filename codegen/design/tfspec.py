@@ -13,9 +13,7 @@ The paper's controller ``1955.8085 (s + 1.616) / ((s + 17.46)(s + 29.17))`` is
 
 from __future__ import annotations
 
-import math
-
-from codegen.design.reader import Reader
+from codegen.design.reader import Reader, is_finite_number
 from codegen.lti import TF
 
 __all__ = ["read_tf", "read_roots"]
@@ -24,7 +22,7 @@ _FORMS = "either num and den (descending powers of s) or gain, zeros and poles (
 
 
 def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return is_finite_number(v)
 
 
 def read_roots(r: Reader, key: str) -> list[complex] | None:

@@ -46,12 +46,11 @@ Schema (units in brackets; defaults after ``=``)::
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
 
-from codegen.design.reader import Reader
+from codegen.design.reader import Reader, is_finite_number
 from codegen.design.tfspec import read_tf
 from codegen.lti import TF
 from codegen.qft.problem import (SPEC_KINDS, CheckOptions, Limit, PrefilterOptions, QftProblem, Spec, Structure,
@@ -65,7 +64,7 @@ _FREE_ITEMS = ("real", "complex")
 
 
 def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return is_finite_number(v)
 
 
 # ------------------------------------------------------------------ the plant

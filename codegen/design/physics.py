@@ -1,0 +1,193 @@
+"""Physical consistency of a design, checked before anything is computed or written.
+
+The field parsers (:mod:`codegen.design.schema` and the engines' ``spec``
+modules) check each field alone. This module checks what only several fields
+together can say: that the prefilter and the controller are filters that can
+be run, that the controller stabilizes the plant (the linearized pendulum over
+its payload range, and every plant of the QFT template), that the reference can
+be reached within the travel, that the encoder resolves the positions the
+fixed-point build works to, and that a simulated run fits the time budget.
+
+Each failure is one :class:`~codegen.errors.Problem` naming the field to change.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from codegen.lti import TF
+
+__all__ = ["check_physics", "MIN_POLE_PERIOD_PRODUCT", "MAX_ROOT_RAD_S", "MAX_COEFFICIENT",
+           "MIN_SQUARE_PERIODS",
+           "MAX_SIMULATION_STEPS", "MIN_TRAVEL_RESOLUTIONS"]
+
+# |p| T of the slowest nonzero pole of G and F, at least: below it the discrete pole sits
+# within 1e-5 of z = 1, where float32 coefficients (24-bit mantissa) keep under 1 % of
+# the distance 1 - |z| and the fixed-point build's impulse-response bounds need more
+# than 7e6 samples per filter.
+MIN_POLE_PERIOD_PRODUCT = 1e-5
+MAX_ROOT_RAD_S = 1e7          # rad/s: poles and zeros of G and F
+MAX_COEFFICIENT = 1e12        # coefficients of G and F once den is monic
+MIN_SQUARE_PERIODS = 4        # control periods per square-wave period: two samples per level at least
+MAX_SIMULATION_STEPS = 100_000   # control periods per simulated run (the time budget of design and simulate)
+MIN_TRAVEL_RESOLUTIONS = 100     # position resolutions the travel range must span
+
+Report = Callable[[str, object, str], None]
+
+
+def _root_items(table: Mapping | None, key: str) -> list[tuple[int, object, complex]] | None:
+    """(index, item as written, root) of a factored ``zeros``/``poles`` list; None for num/den."""
+    if not isinstance(table, Mapping) or not isinstance(table.get(key, []), list) or "den" in table:
+        return None
+    out = []
+    for i, item in enumerate(table.get(key, [])):
+        if isinstance(item, list):
+            out.append((i, item, complex(float(item[0]), float(item[1]))))
+        else:
+            out.append((i, item, complex(float(item), 0.0)))
+    return out
+
+
+def _poles_with_paths(name: str, tf: TF, table: Mapping | None) -> list[tuple[str, object, complex]]:
+    items = _root_items(table, "poles")
+    if items is not None:
+        return [(f"{name}.poles[{i}]", item, p) for i, item, p in items]
+    return [(f"{name}.den", list(tf.den), complex(p)) for p in tf.poles()]
+
+
+def _fmt_root(p: complex) -> str:
+    return f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g}{p.imag:+.6g}j"
+
+
+def _check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | None, *, integrator_ok: bool,
+                  report: Report) -> bool:
+    """Roots, coefficients and poles of the controller or prefilter; False when a problem was reported."""
+    ok = True
+    roots = np.concatenate([tf.poles(), tf.zeros()]) if tf.order or len(tf.num) > 1 else np.zeros(0)
+    if np.any(~np.isfinite(roots)) or np.any(np.abs(roots) > MAX_ROOT_RAD_S):
+        report(name, tf.to_dict(), f"poles and zeros within {MAX_ROOT_RAD_S:g} rad/s of the origin")
+        return False
+    scaled = np.concatenate([tf.num, tf.den]) / tf.den[0]
+    if not np.all(np.isfinite(scaled)) or np.max(np.abs(scaled)) > MAX_COEFFICIENT:
+        report(name, tf.to_dict(), f"coefficients within +-{MAX_COEFFICIENT:g} once den is monic "
+                                   f"(a gain or root that large is a typing error)")
+        return False
+    if all(v == 0.0 for v in tf.num):
+        path = f"{name}.gain" if isinstance(table, Mapping) and "gain" in table else f"{name}.num"
+        report(path, table.get("gain", list(tf.num)) if isinstance(table, Mapping) else 0.0,
+               "a nonzero gain (a zero transfer function passes nothing)")
+        return False
+    for path, item, p in _poles_with_paths(name, tf, table):
+        if integrator_ok and p == 0:
+            continue
+        if integrator_ok and (p.real > 0 or (p.real == 0 and p.imag != 0)):
+            report(path, item, f"a stable pole: real part < 0, or an integrator at 0 (rad/s); "
+                               f"{_fmt_root(p)} rad/s makes the controller itself unstable")
+            ok = False
+        elif not integrator_ok and p.real >= 0:
+            report(path, item, f"a pole with negative real part (rad/s): the prefilter runs open loop, "
+                               f"{_fmt_root(p)} rad/s makes its output grow without bound")
+            ok = False
+        elif period_s is not None and abs(p) * period_s < MIN_POLE_PERIOD_PRODUCT:
+            report(path, item, f"a pole with |p| >= {MIN_POLE_PERIOD_PRODUCT:g} / sampling.control_period_s = "
+                               f"{MIN_POLE_PERIOD_PRODUCT / period_s:.6g} rad/s (slower poles are lost to the "
+                               f"coefficients' resolution), or a longer sampling.control_period_s")
+            ok = False
+    return ok
+
+
+def _check_pendulum_loop(plant, controller: TF, report: Report) -> None:
+    """The controller stabilizes the linearized pendulum at the nominal payload and the range's ends."""
+    from codegen.models import closed_loop_poles, linear_model
+
+    cases = [("nominal payload", plant.parameters)]
+    if plant.payload is not None:
+        for mass in plant.payload.mass_range_kg:
+            cases.append((f"payload {mass:g} kg",
+                          plant.parameters.with_payload(mass, scale_inertia=plant.payload.inertia_scales_with_mass)))
+    for label, params in cases:
+        try:
+            with np.errstate(all="raise"):
+                model = linear_model(params, plant.variant)
+                cond = float(np.linalg.cond(model.M))
+                if not math.isfinite(cond) or cond > 1e12:
+                    raise np.linalg.LinAlgError(f"mass matrix condition number {cond:.3g}")
+                poles = closed_loop_poles(model, controller)
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError) as exc:
+            report("plant.parameters", params.as_dict(),
+                   f"parameters whose linearized model is well conditioned ({label}: {exc})")
+            return
+        worst = max(poles, key=lambda z: z.real)
+        if not worst.real < 0.0:
+            report("controller", controller.to_dict(),
+                   f"a controller that stabilizes the linearized plant ({label}: closed-loop pole at "
+                   f"{_fmt_root(complex(worst))} rad/s)")
+            return
+
+
+def _check_template_loop(qft, controller: TF, report: Report) -> None:
+    """The controller stabilizes every plant of the QFT template."""
+    from codegen.qft.check import robust_stability
+
+    samples = qft.plant_grid()
+    with np.errstate(all="ignore"):
+        rs = robust_stability(qft, controller, samples)
+    if not rs.stable:
+        worst = ", ".join(f"{k} = {v:g}" for k, v in rs.worst_plant.items())
+        report("controller", controller.to_dict(),
+               f"a controller that stabilizes every plant of the QFT template ({rs.n_unstable} of {rs.n_plants} "
+               f"unstable; worst {worst or 'the plant'}: closed-loop pole real part {rs.max_real_part:.4g} rad/s)")
+
+
+def check_physics(*, document: Mapping, report: Report, plant=None, controller: TF | None = None,
+                  prefilter: TF | None = None, sampling=None, encoder=None, limits=None, simulation=None,
+                  fixed_point=None, qft=None) -> None:
+    """Check the design's fields against each other; every failure goes to ``report(path, value, expected)``.
+
+    Every argument but ``document`` and ``report`` is the parsed section, or None
+    when it is absent or already reported bad (the checks that need it are skipped).
+    """
+    period = sampling.control_period_s if sampling is not None else None
+    filters_ok = True
+    if controller is not None:
+        filters_ok &= _check_filter("controller", controller, document.get("controller"), period,
+                                    integrator_ok=True, report=report)
+    if prefilter is not None and isinstance(document.get("prefilter"), Mapping):
+        filters_ok &= _check_filter("prefilter", prefilter, document.get("prefilter"), period,
+                                    integrator_ok=False, report=report)
+    if filters_ok and controller is not None:
+        if plant is not None:
+            _check_pendulum_loop(plant, controller, report)
+        if qft is not None:
+            _check_template_loop(qft, controller, report)
+
+    if simulation is not None and period is not None:
+        steps = simulation.duration_s / period
+        if steps > MAX_SIMULATION_STEPS:
+            report("simulation.duration_s", simulation.duration_s,
+                   f"at most {MAX_SIMULATION_STEPS} control periods of sampling.control_period_s = {period:g} s, "
+                   f"i.e. <= {MAX_SIMULATION_STEPS * period:g} s")
+        if simulation.square_period_s < MIN_SQUARE_PERIODS * period:
+            report("simulation.square_period_s", simulation.square_period_s,
+                   f"at least {MIN_SQUARE_PERIODS} control periods ({MIN_SQUARE_PERIODS * period:g} s)")
+    if simulation is not None and limits is not None:
+        reach = max(-limits.reference_range_m[0], limits.reference_range_m[1])
+        if simulation.amplitude_m > reach:
+            report("simulation.amplitude_m", simulation.amplitude_m,
+                   f"an amplitude <= {reach:g} m, inside limits.reference_range_m")
+    if fixed_point is not None:
+        res = fixed_point.position_resolution_m
+        if limits is not None:
+            span = limits.travel_range_m[1] - limits.travel_range_m[0]
+            if span < MIN_TRAVEL_RESOLUTIONS * res:
+                report("limits.travel_range_m", list(limits.travel_range_m),
+                       f"a range at least {MIN_TRAVEL_RESOLUTIONS} x fixed_point.position_resolution_m = "
+                       f"{MIN_TRAVEL_RESOLUTIONS * res:g} m wide")
+        if encoder is not None and encoder.metres_per_count > res:
+            report("sensor.encoder.lead_m_per_rev", encoder.lead_m_per_rev,
+                   f"a lead giving at most fixed_point.position_resolution_m = {res:g} m per count "
+                   f"(lead / (counts_per_rev x quadrature) is {encoder.metres_per_count:.6g} m): the encoder "
+                   f"must resolve the positions the controller works to")
