@@ -6,6 +6,7 @@ import argparse
 import math
 
 from codegen.design import load_design
+from codegen.design.physics import MAX_SIMULATION_STEPS
 from codegen.errors import DesignError, Problem
 
 HELP = "run the closed loop on the nonlinear plant and print settling time, overshoot, force, acceleration"
@@ -32,11 +33,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check_args(args, design) -> None:
+    """Option values against the design: the amplitude inside the reference range, the run within the step budget."""
     problems = []
-    if args.amplitude is not None and not (math.isfinite(args.amplitude) and args.amplitude > 0):
-        problems.append(Problem("--amplitude", args.amplitude, "a number > 0 (m)"))
-    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):
-        problems.append(Problem("--duration", args.duration, "a number > 0 and <= 1e5 (s)"))
+    ref = design.limits.reference_range_m
+    reach = max(-ref[0], ref[1])
+    if args.amplitude is not None and not (math.isfinite(args.amplitude) and 0 < args.amplitude <= reach):
+        problems.append(Problem("--amplitude", args.amplitude,
+                                f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)"))
+    period = design.sampling.control_period_s
+    longest = MAX_SIMULATION_STEPS * period
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= longest):
+        problems.append(Problem("--duration", args.duration,
+                                f"a number > 0 and <= {longest:g} (s: at most {MAX_SIMULATION_STEPS} control periods "
+                                f"of {period:g} s)"))
     if args.plot is not None and not args.plot.lower().endswith(".png"):
         problems.append(Problem("--plot", args.plot, "a file name ending in .png"))
     if design.plant is None or design.controller is None:

@@ -191,9 +191,10 @@ def quantize_section(s: Section, in_frac: int, out_frac: int, t: FixedTarget, *,
     if p is None or p > max_post_shift:
         biggest = max(abs(v) for v in values)
         need = "no post-shift below the word width" if p is None else f"a post-shift of {p}"
-        raise BuildError(f"fixed_point.max_post_shift: {t.name} {where} needs {need} (largest |coefficient| "
-                         f"{biggest:.6g}, sum of |coefficients| {sum(abs(v) for v in values):.6g}, the b's scaled by "
-                         f"2^{out_frac - in_frac} for the node formats), above the limit {max_post_shift}")
+        raise BuildError(f"fixed_point.max_post_shift: got {max_post_shift}, expected a limit the {t.name} {where} "
+                         f"fits: it needs {need} (largest |coefficient| {biggest:.6g}, sum of |coefficients| "
+                         f"{sum(abs(v) for v in values):.6g}, the b's scaled by 2^{out_frac - in_frac} for the node "
+                         f"formats)")
     shift = t.word_bits - 1 - p
     ints = tuple(to_fixed(v, shift) for v in values)
     bias = 0 if feedback else 1 << (shift - 1)
@@ -201,18 +202,22 @@ def quantize_section(s: Section, in_frac: int, out_frac: int, t: FixedTarget, *,
     a = sum(ints[3:])
     den = (1 << shift) - a
     if den <= 0:
-        raise BuildError(f"fixed_point: {t.name} {where} is not stable after quantization "
-                         f"(1 - a1 - a2 = {den} / 2^{shift} <= 0)")
-    steady = choose_scale(Fraction(b, den), t, max_input=-t.min_word, where=f"{where} steady-state gain")
+        raise BuildError(f"{where.split()[0]}: got a {t.name} {where} with 1 - a1 - a2 = {den} / 2^{shift} after "
+                         f"quantization, expected a section that stays stable when quantized (> 0): its poles are "
+                         f"too close to z = 1 for {t.word_bits}-bit coefficients")
+    steady = choose_scale(Fraction(b, den), t, max_input=-t.min_word, where=f"{where} steady-state gain",
+                          field=where.split()[0])
     return FixedSection(ints, shift, p, bias, feedback, ideal, in_frac, out_frac, steady)
 
 
-def choose_scale(value, t: FixedTarget, *, max_input: int, where: str, max_shift: int | None = None) -> Scale:
+def choose_scale(value, t: FixedTarget, *, max_input: int, where: str, max_shift: int | None = None,
+                 field: str = "fixed_point", field_value=None) -> Scale:
     """The most precise :class:`Scale` for ``value`` whose products cannot overflow.
 
     ``|k| <= 2^(W-1) - 1`` and ``max_input * |k| + 2^(shift-1) <= 2^(A-1) - 1``; the shift is the
     largest that satisfies both (at most ``max_shift``, default A - 2), or the smallest that
-    represents ``value`` exactly.
+    represents ``value`` exactly. ``field`` (and its value ``field_value``, by default the
+    constant) names the design-file field in the error when no scale fits.
     """
     top = t.acc_bits - 2 if max_shift is None else max_shift
     best = None
@@ -225,8 +230,9 @@ def choose_scale(value, t: FixedTarget, *, max_input: int, where: str, max_shift
         if Fraction(k, 1 << shift) == Fraction(value):
             break                      # exact: no larger shift is more precise
     if best is None:
-        raise BuildError(f"fixed_point: {t.name} {where} = {float(value):.6g} does not fit a {t.word_bits}-bit "
-                         f"constant multiplying inputs up to {max_input}")
+        got = f"{float(value):.6g}" if field_value is None else repr(field_value)
+        raise BuildError(f"{field}: got {got}, expected a value at which the {t.name} {where} "
+                         f"({float(value):.6g}) fits a {t.word_bits}-bit constant multiplying inputs up to {max_input}")
     return best
 
 
@@ -244,4 +250,5 @@ def quantize_stage(delays, amplitudes, t: FixedTarget, where: str) -> ShaperStag
             continue
         if sum(abs(a) for a in amps) * (1 << (t.word_bits - 1)) + (1 << (shift - 1)) <= t.max_acc:
             return ShaperStageQ(tuple(int(d) for d in delays), tuple(amps), shift, tuple(float(a) for a in amplitudes))
-    raise BuildError(f"fixed_point: {t.name} {where} amplitudes {list(amplitudes)!r} do not fit a {t.word_bits}-bit tap format")
+    raise BuildError(f"shaper.type: got a {where} with amplitudes {[float(a) for a in amplitudes]!r}, expected "
+                     f"amplitudes that fit a {t.name} {t.word_bits}-bit tap format")

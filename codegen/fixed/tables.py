@@ -214,8 +214,9 @@ def _check_stable(sections, where: str) -> None:
     for i, s in enumerate(sections):
         p = s.poles()
         if p.size and float(np.max(np.abs(p))) >= 1.0 - UNIT_CIRCLE_TOLERANCE:
-            raise BuildError(f"{where}: section {i} has a pole at |z| = {float(np.max(np.abs(p))):.9g}; the fixed-point "
-                             f"targets need every signal bounded (a finite l1 norm), so no integrator or unstable pole")
+            raise BuildError(f"{where}: got a discrete pole at |z| = {float(np.max(np.abs(p))):.9g} (section {i}), "
+                             f"expected every pole inside the unit circle: the fixed-point targets need every signal "
+                             f"bounded (a finite l1 norm), so no integrator or unstable pole")
 
 
 def _stage_list(base: ControllerTables, t: FixedTarget) -> list[ShaperStageQ]:
@@ -305,7 +306,8 @@ def _iterate(b: _Builder) -> tuple[dict, dict]:
         if new == fr:
             return fr, res
         fr = new
-    raise BuildError(f"fixed_point: the {t.name} formats did not settle in {MAX_ITERATIONS} iterations")
+    raise BuildError(f"fixed_point.headroom: got {h:g}, expected a headroom at which the {t.name} formats settle "
+                     f"within {MAX_ITERATIONS} iterations (they did not)")
 
 
 def _count_limit(base: ControllerTables, scale: Scale, reset: Scale, ref_lo: int, ref_hi: int, x_lo: int, x_hi: int) -> int:
@@ -327,18 +329,19 @@ def _count_limit(base: ControllerTables, scale: Scale, reset: Scale, ref_lo: int
 def _check_resolution(nodes, spec: FixedPointSpec, t: FixedTarget) -> None:
     for n in nodes:
         if n.unit == "m" and n.fmt.lsb > spec.position_resolution_m:
-            raise BuildError(f"fixed_point.position_resolution_m: {t.name} {n.name} format {n.fmt.name} has an LSB of "
-                             f"{n.fmt.lsb:.3g} m for a guaranteed bound of {n.bound.total:.6g} m, coarser than the requested "
-                             f"{spec.position_resolution_m:g} m")
+            raise BuildError(f"fixed_point.position_resolution_m: got {spec.position_resolution_m:g}, expected a "
+                             f"resolution >= {n.fmt.lsb:.3g} m, the LSB of the {t.name} {n.name} format {n.fmt.name} "
+                             f"for its guaranteed bound of {n.bound.total:.6g} m (or a smaller range or headroom)")
         if n.unit == "N" and n.fmt.lsb > spec.force_resolution_n:
-            raise BuildError(f"fixed_point.force_resolution_n: {t.name} {n.name} format {n.fmt.name} has an LSB of "
-                             f"{n.fmt.lsb:.3g} N for a guaranteed bound of {n.bound.total:.6g} N, coarser than the requested "
-                             f"{spec.force_resolution_n:g} N")
+            raise BuildError(f"fixed_point.force_resolution_n: got {spec.force_resolution_n:g}, expected a "
+                             f"resolution >= {n.fmt.lsb:.3g} N, the LSB of the {t.name} {n.name} format {n.fmt.name} "
+                             f"for its guaranteed bound of {n.bound.total:.6g} N (or a smaller force range or headroom)")
 
 
-def _check_sum(t: FixedTarget, worst: int, what: str) -> None:
+def _check_sum(t: FixedTarget, worst: int, what: str, field: str, value) -> None:
     if worst > t.max_acc:
-        raise BuildError(f"fixed_point: {t.name} {what} can reach {worst}, beyond the {t.acc_bits}-bit accumulator")
+        raise BuildError(f"{field}: got {value!r}, expected a value at which the {t.name} {what} stays within the "
+                         f"{t.acc_bits}-bit accumulator (it can reach {worst})")
 
 
 def fixed_tables(design: Design, target: str, base: ControllerTables | None = None) -> FixedTables:
@@ -375,7 +378,8 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
 
     ref_lo, ref_hi, x_lo, x_hi = res["ref_lo"], res["ref_hi"], res["x_lo"], res["x_hi"]
     full = -t.min_word
-    reset = choose_scale(2.0 ** (xf.frac_bits - rf.frac_bits), t, max_input=full, where="reference-to-position scale")
+    reset = choose_scale(2.0 ** (xf.frac_bits - rf.frac_bits), t, max_input=full, where="reference-to-position scale",
+                         field="fixed_point.position_resolution_m", field_value=spec.position_resolution_m)
     # Counts -> position: the scale must not overflow for counts up to the limit, and the limit
     # follows from the scale; start from the float estimate and grow it until both agree.
     mpc = base.metres_per_count
@@ -383,9 +387,11 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     estimate = math.ceil(span / mpc) + 2
     while True:
         if estimate > (1 << 31) - 1:      # the clamped count is a 32-bit integer on both targets
-            raise BuildError(f"sensor.encoder: {t.name} needs (travel + reference span) / metres_per_count = "
-                             f"{span / mpc:.6g} counts, more than a 32-bit count holds")
-        count_scale = choose_scale(mpc * 2.0**xf.frac_bits, t, max_input=estimate, where="metres_per_count")
+            raise BuildError(f"sensor.encoder.lead_m_per_rev: got {design.encoder.lead_m_per_rev!r}, expected a "
+                             f"resolution at which (travel + reference span) / metres_per_count fits a 32-bit count "
+                             f"on {t.name} (it is {span / mpc:.6g} counts)")
+        count_scale = choose_scale(mpc * 2.0**xf.frac_bits, t, max_input=estimate, where="metres_per_count",
+                                   field="sensor.encoder.lead_m_per_rev", field_value=design.encoder.lead_m_per_rev)
         count_limit = _count_limit(base, count_scale, reset, ref_lo, ref_hi, x_lo, x_hi)
         if count_limit <= estimate:
             break
@@ -393,15 +399,18 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     F = max(pre_fmts[-1].frac_bits, xf.frac_bits)
     err = ErrorAlign(F - pre_fmts[-1].frac_bits, F - xf.frac_bits, F - ef.frac_bits)
     if full * (1 << err.yf_lsl) + full * (1 << err.x_lsl) + err.bias > t.max_acc:
-        raise BuildError(f"fixed_point: {t.name} error alignment shifts {err.yf_lsl}/{err.x_lsl} overflow the accumulator")
+        raise BuildError(f"fixed_point.position_resolution_m: got {spec.position_resolution_m:g}, expected formats "
+                         f"whose {t.name} error alignment shifts ({err.yf_lsl}/{err.x_lsl}) fit the accumulator")
     uf = ctl_fmts[-1]
     flim = to_fixed(base.force_limit_n, uf.frac_bits)
     force_hi = min(flim, t.max_word)
-    dac = choose_scale(base.codes_per_newton * uf.lsb, t, max_input=full, where="codes_per_newton")
+    dac = choose_scale(base.codes_per_newton * uf.lsb, t, max_input=full, where="codes_per_newton",
+                       field="actuator.amplifier_gain_n_per_v", field_value=design.actuator.amplifier_gain_n_per_v)
     # The sums after the scaled products stay in the accumulator for any word values too.
     _check_sum(t, full + (count_limit * abs(count_scale.k) + count_scale.bias >> count_scale.shift) + 1,
-               "position x0 + counts")
-    _check_sum(t, base.zero_code + (full * abs(dac.k) + dac.bias >> dac.shift) + 1, "DAC zero_code + u")
+               "position x0 + counts", "sensor.encoder.lead_m_per_rev", design.encoder.lead_m_per_rev)
+    _check_sum(t, base.zero_code + (full * abs(dac.k) + dac.bias >> dac.shift) + 1, "DAC zero_code + u",
+               "actuator.dac_range_v", list(design.actuator.dac_range_v))
     shaper = None
     if base.shaper is not None:
         shaper = FixedShaper(base.shaper.decimation, base.shaper.structure, tuple(b.stages))

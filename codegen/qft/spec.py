@@ -46,6 +46,7 @@ Schema (units in brackets; defaults after ``=``)::
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -62,6 +63,22 @@ __all__ = ["parse_qft", "QftProblem"]
 _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 _FREE_ITEMS = ("real", "complex")
 
+# The budget: `codegen design` under 2 GiB of memory and a minute on one core for anything
+# the [qft] table accepts (README, "Design-file limits"). The bounds' memory and time grow
+# with the product of constraint rows (plants, or ordered plant pairs for tracking), design
+# frequencies and phases; the dense check's with plants x check frequencies. The products
+# are bounded, not only each factor: calibrated on the built-in designs, 1e6 rows x
+# frequencies took 1.4 GiB, 7e8 rows x frequencies x phases 1.7 GiB and 45 s, and 2.6e7
+# check plant-frequencies 3.4 GiB; the limits below stay at a third of that or less.
+MAX_FREQUENCIES = 1000                 # design frequencies
+FREQUENCY_RANGE_RAD_S = (1e-6, 1e6)    # rad/s
+MIN_PHASE_STEP_DEG = 0.01              # deg
+MAX_PLANTS = 10_000                    # plants of a template or check grid
+MAX_TEMPLATE_WORK = 500_000            # constraint rows x design frequencies
+MAX_BOUND_WORK = 50_000_000            # constraint rows x design frequencies x phases
+MAX_CHECK_WORK = 5_000_000             # check plants x check frequencies
+PARAMETER_MAGNITUDE = 1e6              # |min|, |max|, |nominal| of a [qft.plant] parameter
+
 
 def _is_num(v) -> bool:
     return is_finite_number(v)
@@ -76,9 +93,12 @@ def _parse_parameter(r: Reader, name: str) -> Parameter | None:
     pr = r.section(name)
     if pr is None:
         return None
-    lo = pr.number("min", unit="the parameter's unit")
-    hi = pr.number("max", unit="the parameter's unit")
-    nominal = pr.number("nominal", unit="the parameter's unit", default=None)
+    # Bounded so that the coefficient expressions stay far inside float range (a product of
+    # a few parameters, a square) and the template's linear algebra well conditioned.
+    bound = {"ge": -PARAMETER_MAGNITUDE, "le": PARAMETER_MAGNITUDE}
+    lo = pr.number("min", unit="the parameter's unit", **bound)
+    hi = pr.number("max", unit="the parameter's unit", **bound)
+    nominal = pr.number("nominal", unit="the parameter's unit", default=None, **bound)
     unit = pr.string("unit", default="")
     if lo is None or hi is None:
         return None
@@ -320,6 +340,43 @@ def _parse_check(r: Reader | None) -> CheckOptions | None:
     return CheckOptions(ppd, tp)
 
 
+# ------------------------------------------------------------------ the budget
+def _within_budget(r: Reader, plant: UncertainPlant, freqs: list[float], tpoints: int, prange, pstep: float,
+                   specs: list[Spec], check: CheckOptions) -> bool:
+    """The grids' sizes against the budget (module constants); False when a problem was reported."""
+    free = sum(1 for p in plant.parameters if not p.is_fixed)
+    tracking = any(s.kind == "tracking" for s in specs)
+    n_plants = tpoints ** free
+    rows = n_plants * n_plants if tracking else n_plants
+    phases = int(round((prange[1] - prange[0]) / pstep)) + 1
+    grid = f"{tpoints}^{free} = {n_plants} plants" + (f", {rows} ordered pairs for tracking" if tracking else "")
+    if n_plants > MAX_PLANTS or rows * len(freqs) > MAX_TEMPLATE_WORK:
+        r.problem("template_points", tpoints,
+                  f"a template within the memory budget: at most {MAX_PLANTS} plants and {MAX_TEMPLATE_WORK:g} "
+                  f"constraint rows x design frequencies ({grid}, x {len(freqs)} frequencies = "
+                  f"{rows * len(freqs):g}); fewer points, frequencies or uncertain parameters")
+        return False
+    if rows * len(freqs) * phases > MAX_BOUND_WORK:
+        r.problem("phase_step_deg", pstep,
+                  f"a phase grid within the budget of {MAX_BOUND_WORK:g} constraint rows x frequencies x phases "
+                  f"({phases} phases x {rows * len(freqs)} = {rows * len(freqs) * phases:g}); a larger step, "
+                  f"fewer frequencies or template points")
+        return False
+    ctp = check.template_points or tpoints
+    n_check = ctp ** free
+    lo, hi = freqs[0], freqs[-1]
+    n_dense = (int(math.ceil(check.points_per_decade * math.log10(hi / lo))) + 1 if hi > lo else 1) \
+        + len(freqs) + 2 * len(specs)
+    if n_check > MAX_PLANTS or n_check * n_dense > MAX_CHECK_WORK:
+        key = "template_points" if check.template_points else "points_per_decade"
+        value = check.template_points if check.template_points else check.points_per_decade
+        r.problem(f"check.{key}", value,
+                  f"a dense check within the budget of {MAX_PLANTS} plants and {MAX_CHECK_WORK:g} plants x check "
+                  f"frequencies ({ctp}^{free} = {n_check} plants x {n_dense} frequencies = {n_check * n_dense:g})")
+        return False
+    return True
+
+
 # ------------------------------------------------------------------ the table
 def parse_qft(r: Reader, *, plant, plant_table: bool = False) -> QftProblem | None:
     """Validate the ``[qft]`` table and build the :class:`QftProblem`.
@@ -340,11 +397,12 @@ def parse_qft(r: Reader, *, plant, plant_table: bool = False) -> QftProblem | No
     QftProblem or None
         None when a field is bad (the problems are in ``r.problems``).
     """
-    freqs = r.number_list("frequencies_rad_s", unit="rad/s", min_len=1, gt=0, increasing=True)
+    freqs = r.number_list("frequencies_rad_s", unit="rad/s", min_len=1, max_len=MAX_FREQUENCIES,
+                          ge=FREQUENCY_RANGE_RAD_S[0], le=FREQUENCY_RANGE_RAD_S[1], increasing=True)
     tpoints = r.integer("template_points", default=5, ge=2, le=50)
     prange = r.number_list("phase_range_deg", unit="deg", default=[-360.0, 0.0], min_len=2, max_len=2,
                            increasing=True, ge=-1080, le=360)
-    pstep = r.number("phase_step_deg", unit="deg", default=1.0, gt=0, le=10)
+    pstep = r.number("phase_step_deg", unit="deg", default=1.0, ge=MIN_PHASE_STEP_DEG, le=10)
     sensor = read_tf(r.section("sensor", required=False)) if r.has("sensor") else TF.gain(1.0)
     if sensor is not None and all(v == 0.0 for v in sensor.num):
         r.problem("sensor", sensor.to_dict(), "a sensor transfer function that is not zero")
@@ -381,6 +439,8 @@ def parse_qft(r: Reader, *, plant, plant_table: bool = False) -> QftProblem | No
 
     if (freqs is None or tpoints is None or prange is None or pstep is None or sensor is None or qplant is None
             or specs_r is None or not specs_ok or synthesis is None or prefilter is None or check is None):
+        return None
+    if not _within_budget(r, qplant, freqs, tpoints, prange, pstep, specs, check):
         return None
     return QftProblem(plant=qplant, frequencies_rad_s=tuple(freqs), specs=tuple(specs), sensor=sensor,
                       template_points=tpoints, phase_range_deg=(prange[0], prange[1]), phase_step_deg=pstep,

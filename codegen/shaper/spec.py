@@ -150,7 +150,7 @@ def _parse_robustness(r: Reader | None) -> RobustnessSpec | None:
     if r is None:
         return d
     tol = r.number("vibration_tolerance", unit="-, fraction of the unshaped vibration", default=d.vibration_tolerance, gt=0, lt=1)
-    samples = r.integer("payload_samples", unit="payload masses", default=d.payload_samples, ge=2, le=10000)
+    samples = r.integer("payload_samples", unit="payload masses", default=d.payload_samples, ge=2, le=1000)
     cands, _ = _type_list(r, "candidate_types", list(d.candidate_types), allow_single=False)
     if None in (tol, samples, cands):
         return None
