@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 
 from codegen import __version__
 from codegen.errors import BuildError, DesignError, ToolchainError
@@ -50,12 +51,29 @@ def _print_json(obj) -> None:
     sys.stdout.write("\n")
 
 
+def _run_command(args) -> int:
+    """Run the sub-command with Python warnings kept off the terminal.
+
+    The warnings the engines' numerics used to raise are fixed where they arise
+    (``np.errstate`` around computations that legitimately meet inf or nan,
+    normalized coefficients into scipy). Whatever is left is recorded here rather
+    than printed beside the one-line messages; the test suite runs every command on
+    the shipped designs with ``PYTHONWARNINGS=error``, so a new warning fails there.
+    A user who asks for warnings (``python -W ...`` or ``PYTHONWARNINGS``) gets
+    Python's own handling, unchanged.
+    """
+    if sys.warnoptions:
+        return int(args._run(args, out=_print_json) or EXIT_OK)
+    with warnings.catch_warnings(record=True):    # the default filters: one record per source line
+        return int(args._run(args, out=_print_json) or EXIT_OK)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args._run(args, out=_print_json) or EXIT_OK)
+        return _run_command(args)
     except (DesignError, BuildError) as exc:
         for line in exc.lines():
             print(f"codegen {args.command}: {line}", file=sys.stderr)

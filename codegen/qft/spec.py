@@ -357,7 +357,10 @@ def _within_budget(r: Reader, plant: UncertainPlant, freqs: list[float], tpoints
                   f"{rows * len(freqs):g}); fewer points, frequencies or uncertain parameters")
         return False
     if rows * len(freqs) * phases > MAX_BOUND_WORK:
-        r.problem("phase_step_deg", pstep,
+        # Name the template when it is too large even at a 1 degree phase step, else the step.
+        coarse = min(phases, int(round(prange[1] - prange[0])) + 1)
+        key, value = ("template_points", tpoints) if rows * len(freqs) * coarse > MAX_BOUND_WORK else ("phase_step_deg", pstep)
+        r.problem(key, value,
                   f"a phase grid within the budget of {MAX_BOUND_WORK:g} constraint rows x frequencies x phases "
                   f"({phases} phases x {rows * len(freqs)} = {rows * len(freqs) * phases:g}); a larger step, "
                   f"fewer frequencies or template points")
