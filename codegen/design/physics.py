@@ -99,7 +99,7 @@ def _check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | No
     return ok
 
 
-def _check_pendulum_loop(plant, controller: TF, report: Report) -> None:
+def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
     """The controller stabilizes the linearized pendulum at the nominal payload and the range's ends."""
     from codegen.models import closed_loop_poles, linear_model
 
@@ -119,13 +119,14 @@ def _check_pendulum_loop(plant, controller: TF, report: Report) -> None:
         except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError) as exc:
             report("plant.parameters", params.as_dict(),
                    f"parameters whose linearized model is well conditioned ({label}: {exc})")
-            return
+            return False
         worst = max(poles, key=lambda z: z.real)
         if not worst.real < 0.0:
             report("controller", controller.to_dict(),
                    f"a controller that stabilizes the linearized plant ({label}: closed-loop pole at "
                    f"{_fmt_root(complex(worst))} rad/s)")
-            return
+            return False
+    return True
 
 
 def _check_template_loop(qft, controller: TF, report: Report) -> None:
@@ -159,9 +160,8 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
         filters_ok &= _check_filter("prefilter", prefilter, document.get("prefilter"), period,
                                     integrator_ok=False, report=report)
     if filters_ok and controller is not None:
-        if plant is not None:
-            _check_pendulum_loop(plant, controller, report)
-        if qft is not None:
+        # One problem for the controller: the template is checked once the pendulum's loop holds.
+        if (plant is None or _check_pendulum_loop(plant, controller, report)) and qft is not None:
             _check_template_loop(qft, controller, report)
 
     if simulation is not None and period is not None:

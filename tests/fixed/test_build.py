@@ -57,8 +57,8 @@ def test_reference_range_too_wide_for_q15_fails_with_one_line(tmp_path, capsys):
     text = builtin_text().replace("reference_range_m = [-0.5, 0.5]", "reference_range_m = [-3.0, 3.0]") \
                          .replace("travel_range_m = [-0.6, 0.6]", "travel_range_m = [-3.2, 3.2]")
     line = _cli_fails(tmp_path, text, "q15", capsys)
-    assert line.startswith("codegen build: fixed_point.position_resolution_m: q15 reference format Q2.13")
-    assert "LSB of 0.000122 m" in line and "requested 0.0001 m" in line
+    assert line.startswith("codegen build: fixed_point.position_resolution_m: got 0.0001, expected a resolution >= "
+                           "0.000122 m, the LSB of the q15 reference format Q2.13")
     # q31 builds the same design
     assert main(["build", "--target", "q31", "--design", str(tmp_path / "d.toml"), "--out", str(tmp_path / "o31")]) == 0
 
@@ -67,21 +67,24 @@ def test_coefficient_beyond_the_post_shift_limit_fails_with_one_line(tmp_path, c
     text = builtin_text().replace("poles = [-17.46, -29.17]", "poles = [[-23.3, 10.0]]") + \
         "\n[fixed_point]\nmax_post_shift = 0\n"
     line = _cli_fails(tmp_path, text, "q31", capsys)
-    assert line.startswith("codegen build: fixed_point.max_post_shift: q31 controller section 0 needs a post-shift of 1")
-    assert "above the limit 0" in line
+    assert line.startswith("codegen build: fixed_point.max_post_shift: got 0, expected a limit the q31 controller "
+                           "section 0 fits: it needs a post-shift of 1")
 
 
 def test_integrator_fails_with_one_line(tmp_path, capsys):
     from .designs import _drop_section
 
-    text = _drop_section(builtin_text().replace("poles = [-17.46, -29.17]", "poles = [0.0, -29.17]"), "shaper")
+    # A PI-lead controller that stabilizes the plant (and is accepted as a design) but integrates.
+    text = builtin_text().replace("zeros = [-1.616]", "zeros = [-1.616, -0.5]", 1)
+    text = _drop_section(text.replace("poles = [-17.46, -29.17]", "poles = [0.0, -17.46, -29.17]"), "shaper")
     line = _cli_fails(tmp_path, text, "q15", capsys)
-    assert line.startswith("codegen build: controller: section") and "|z| = 1" in line
+    assert line.startswith("codegen build: controller: got a discrete pole at |z| = 1 (section 1)")
 
 
 def test_force_resolution_fails_with_one_line(tmp_path, capsys):
     line = _cli_fails(tmp_path, builtin_text() + "\n[fixed_point]\nforce_resolution_n = 0.001\n", "q15", capsys)
-    assert line.startswith("codegen build: fixed_point.force_resolution_n: q15 controller[1] format Q7.8")
+    assert line.startswith("codegen build: fixed_point.force_resolution_n: got 0.001, expected a resolution >= ")
+    assert "q15 controller[1] format Q7.8" in line
 
 
 @pytest.mark.parametrize("target", FIXED)

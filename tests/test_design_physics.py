@@ -1,0 +1,222 @@
+"""Physical consistency, checked up front: nonsense that used to build and simulate with exit 0 is one
+line naming the field, exit 2, nothing written.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from codegen.cli import main
+from codegen.design import load_design, load_design_text
+from codegen.design.physics import MIN_POLE_PERIOD_PRODUCT
+from codegen.errors import BuildError, DesignError
+
+LINE = re.compile(r"^codegen \w+: (?P<path>[A-Za-z_][\w.\[\]-]*): (got .+|missing), expected .+$")
+
+
+def _text(name: str) -> str:
+    return (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_text()
+
+
+def _sub(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def _refused(tmp_path, capsys, text: str, path: str, *command: str) -> str:
+    """Run ``simulate`` (or ``command``) on the text: exit 2, one line naming ``path``, no plot written."""
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    plot = tmp_path / "out.png"
+    argv = list(command) or ["simulate", "--plot", str(plot)]
+    rc = main([*argv, "--design", str(f)])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2, err
+    assert not plot.exists()
+    assert len(lines) == 1, lines
+    m = LINE.match(lines[0])
+    assert m and m.group("path") == path, lines[0]
+    return lines[0]
+
+
+PREFILTER = "gain = 6.0688\nzeros = []\npoles = [-6.069]"
+
+
+@pytest.mark.parametrize("new,path,words", [
+    ("gain = 6.0688\nzeros = []\npoles = [6.069]", "prefilter.poles[0]", "negative real part"),
+    ("gain = 6.0688\nzeros = []\npoles = [0.0]", "prefilter.poles[0]", "negative real part"),
+    ("gain = 6.0688\nzeros = []\npoles = [[0.0, 3.0]]", "prefilter.poles[0]", "negative real part"),
+    ("gain = 0.0\nzeros = []\npoles = [-6.069]", "prefilter.gain", "nonzero gain"),
+    ("num = [6.0688]\nden = [1.0, -6.069]", "prefilter.den", "negative real part"),
+    ("gain = 1e300\nzeros = []\npoles = [-6.069]", "prefilter", "1e+12"),
+], ids=["unstable", "at-zero", "imaginary-axis", "zero-gain", "unstable-num-den", "huge-gain"])
+def test_a_prefilter_that_cannot_run_open_loop_is_refused(tmp_path, capsys, new, path, words):
+    line = _refused(tmp_path, capsys, _sub(_text("pendulum"), PREFILTER, new), path)
+    assert words in line
+
+
+def test_an_unstable_prefilter_is_refused_by_every_command_not_only_q15(tmp_path, capsys):
+    text = _sub(_text("pendulum"), "poles = [-6.069]", "poles = [6.069]")
+    for argv in (["design"], ["build", "--target", "float32", "--out", str(tmp_path / "gen")]):
+        _refused(tmp_path, capsys, text, "prefilter.poles[0]", *argv)
+    assert not (tmp_path / "gen").exists()
+
+
+def test_a_controller_pole_in_the_right_half_plane_is_refused(tmp_path, capsys):
+    text = _sub(_text("pendulum"), "poles = [-17.46, -29.17]", "poles = [-17.46, 29.17]")
+    assert "unstable" in _refused(tmp_path, capsys, text, "controller.poles[1]")
+
+
+def test_a_controller_integrator_is_accepted():
+    # The QFT example's PI controller has its pole at 0: normal for a controller.
+    d = load_design("builtin:qft_example")
+    assert 0.0 in [complex(p) for p in d.controller.poles()]
+
+
+def test_a_destabilizing_controller_is_refused_up_front(tmp_path, capsys):
+    text = _sub(_text("pendulum"), "gain = 1955.8085", "gain = -1955.8085")
+    line = _refused(tmp_path, capsys, text, "controller", "design")
+    assert "stabilizes" in line
+
+
+def test_a_loop_unstable_on_the_qft_template_is_refused(tmp_path, capsys):
+    text = _sub(_text("qft_example"), "gain = 8.0", "gain = -8.0")
+    line = _refused(tmp_path, capsys, text, "controller", "design")
+    assert "QFT template" in line
+
+
+def test_a_pole_too_slow_for_the_sample_period_is_refused(tmp_path, capsys):
+    # At 1 MHz the paper's 6.069 rad/s prefilter pole is within 6e-6 of z = 1.
+    text = _sub(_sub(_text("pendulum"), "control_period_s = 0.001", "control_period_s = 1e-6"),
+                "duration_s = 30.0", "duration_s = 0.05")
+    text = _sub(text, "period_s = 0.001 ", "period_s = 1e-6 ")
+    lines = []
+    try:
+        load_design_text(text.encode(), "x.toml")
+    except DesignError as exc:
+        lines = exc.lines()
+    assert any(ln.startswith("prefilter.poles[0]: got -6.069") and f"{MIN_POLE_PERIOD_PRODUCT:g}" in ln for ln in lines), lines
+
+
+@pytest.mark.parametrize("old,new,path,words", [
+    ("reference_range_m = [-0.5, 0.5]", "reference_range_m = [-5.0, 5.0]", "limits.reference_range_m",
+     "inside limits.travel_range_m"),
+    ("travel_range_m = [-0.6, 0.6]", "travel_range_m = [-0.6, 0.3]", "limits.reference_range_m",
+     "inside limits.travel_range_m"),
+    ("reference_range_m = [-0.5, 0.5]   # m, the operator reference is clamped to this range\n"
+     "travel_range_m = [-0.6, 0.6]", "reference_range_m = [-1e-9, 1e-9]\ntravel_range_m = [-1e-9, 1e-9]",
+     "limits.travel_range_m", "100 x fixed_point.position_resolution_m"),
+    ("force_limit_n = 20.0", "force_limit_n = 0.0005", "actuator.force_limit_n", "16 DAC codes"),
+    ("lead_m_per_rev = 0.01", "lead_m_per_rev = 1000.0", "sensor.encoder.lead_m_per_rev",
+     "fixed_point.position_resolution_m"),
+    ("amplitude_m = 0.3", "amplitude_m = 0.7", "simulation.amplitude_m", "limits.reference_range_m"),
+], ids=["reference-outside-travel", "travel-inside-reference", "2-nm-travel", "force-below-16-codes",
+        "encoder-too-coarse", "amplitude-outside-reference"])
+def test_inconsistent_hardware_is_refused(tmp_path, capsys, old, new, path, words):
+    text = _sub(_text("pendulum"), old, new)
+    if "1e-9" in new:      # the 2 nm travel: an amplitude inside it, so that only the travel is wrong
+        text = _sub(text, "amplitude_m = 0.3", "amplitude_m = 1e-9")
+    assert words in _refused(tmp_path, capsys, text, path)
+
+
+def test_an_encoder_of_half_a_metre_per_count_is_refused(tmp_path, capsys):
+    # 0.5 m per count: 1 line of 1 count per revolution over a 0.5 m lead.
+    text = _sub(_sub(_sub(_text("pendulum"), "counts_per_rev = 500", "counts_per_rev = 1"),
+                     "quadrature = 4", "quadrature = 1"), "lead_m_per_rev = 0.01", "lead_m_per_rev = 0.5")
+    _refused(tmp_path, capsys, text, "sensor.encoder.lead_m_per_rev")
+
+
+@pytest.mark.parametrize("option,value", [("--amplitude", "1e308"), ("--amplitude", "0.51"), ("--amplitude", "nan"),
+                                          ("--duration", "1e5"), ("--duration", "100.1"), ("--duration", "inf")])
+def test_simulate_options_are_bounded(tmp_path, capsys, option, value):
+    plot = tmp_path / "p.png"
+    rc = main(["simulate", option, value, "--plot", str(plot)])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and lines[0].startswith(f"codegen simulate: {option}: got "), lines
+    assert not plot.exists()
+
+
+# ---------------------------------------------------------- BuildError messages
+FIELD_FORM = re.compile(r"^(\{[a-z_.\[\]()0-9 ]+\}|--target|[a-z_]+(\.[a-z_]+)*): got ")
+
+
+def _build_error_literals() -> list[tuple[str, str]]:
+    root = Path(__file__).resolve().parents[1] / "codegen"
+    out = []
+    for folder in ("fixed", "emit"):
+        for path in sorted((root / folder).glob("*.py")):
+            for m in re.finditer(r"BuildError\(\s*f?\"([^\"]*)\"", path.read_text()):
+                out.append((f"{folder}/{path.name}", m.group(1)))
+    return out
+
+
+@pytest.mark.parametrize("where,literal", [pytest.param(w, lit, marks=pytest.mark.xfail(
+    w == "fixed/context.py", reason="codegen/fixed/context.py belongs to another part of issue 11", strict=True))
+    for w, lit in _build_error_literals()], ids=lambda v: v if "/" in str(v) else None)
+def test_every_build_error_raise_site_names_a_field(where, literal):
+    assert FIELD_FORM.match(literal), (where, literal)
+
+
+def test_the_raise_sites_were_found():
+    sites = [w for w, _ in _build_error_literals()]
+    assert sites.count("fixed/tables.py") >= 8 and sites.count("fixed/quantize.py") >= 4
+
+
+@pytest.mark.parametrize("base,old,new", [
+    ("pendulum", "[shaper]", "[fixed_point]\nposition_resolution_m = 1e-6\n\n[shaper]"),
+    ("pendulum", "[shaper]", "[fixed_point]\nforce_resolution_n = 1e-9\n\n[shaper]"),
+    ("pendulum", "[shaper]", "[fixed_point]\nheadroom = 8.0\n\n[shaper]"),
+    ("qft_example", None, None),
+], ids=["position-resolution", "force-resolution", "headroom", "integrator"])
+def test_q15_refusals_are_in_field_form(base, old, new):
+    from codegen.fixed import fixed_tables
+
+    text = _text(base) if old is None else _sub(_text(base), old, new)
+    if "position_resolution_m" in text:     # an encoder that resolves the finer position: 2.5e-7 m per count
+        text = _sub(text, "counts_per_rev = 500", "counts_per_rev = 10000")
+    design = load_design_text(text.encode(), "x.toml")
+    with pytest.raises(BuildError) as info:
+        fixed_tables(design, "q15")
+    line = str(info.value)
+    assert "\n" not in line and re.match(r"^[a-z_]+(\.[a-z_]+)*: got .+, expected .+$", line), line
+
+
+# --------------------------------------------------------------- warnings
+COMMANDS = [["design"], ["build", "--target", "float32"], ["build", "--target", "q15"], ["simulate"]]
+
+
+@pytest.mark.parametrize("design", ["builtin:pendulum", "builtin:qft_example"])
+def test_no_python_warning_on_the_shipped_designs(tmp_path, design):
+    """Every command with warnings as errors: a new warning fails here instead of being recorded quietly."""
+    env = {**os.environ, "PYTHONWARNINGS": "error"}
+    for argv in COMMANDS:
+        if argv[0] == "build":
+            argv = [*argv, "--out", str(tmp_path / "gen")]
+        proc = subprocess.run([sys.executable, "-m", "codegen", *argv, "--design", design], capture_output=True,
+                              text=True, env=env, cwd=tmp_path, timeout=300)
+        assert "Traceback" not in proc.stderr and "Warning" not in proc.stderr, (argv, proc.stderr[-3000:])
+        if proc.returncode:
+            # The QFT-only example has no plant to simulate and an integrator the fixed-point targets refuse.
+            assert design == "builtin:qft_example" and proc.returncode == 2, (argv, proc.stderr)
+            assert all(LINE.match(ln) for ln in proc.stderr.splitlines() if ln.strip()), proc.stderr
+
+
+def test_warnings_stay_off_the_terminal_of_a_command(tmp_path):
+    # A warning from a command's numerics (here planted) is recorded by cli.main, not printed.
+    code = ("import sys, warnings\n"
+            "from codegen.commands import REGISTRY\n"
+            "REGISTRY['design'].run = lambda args, out: warnings.warn('planted', RuntimeWarning) or 0\n"
+            "from codegen.cli import main\n"
+            "sys.exit(main(['design']))\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path,
+                          timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
