@@ -181,6 +181,9 @@ def _to_sections(num: np.ndarray, den: np.ndarray) -> tuple[Section, ...]:
         return (Section(float(num[0]), 0.0, 0.0, 0.0, 0.0),)
     if order == 1:
         return (Section(float(num[0]), float(num[1]), 0.0, float(-den[1]), 0.0),)
+    # Leading zeros of num (a strictly proper G under zoh: a pure delay) are what tf2zpk strips
+    # itself, with a BadCoefficients warning; stripped here the sections are the same, silently.
+    num = np.trim_zeros(np.asarray(num, dtype=float), "f") if np.any(np.asarray(num) != 0) else np.asarray(num)
     sos = scipy.signal.tf2sos(num, den, pairing="nearest")
     out = []
     for b0, b1, b2, a0, a1, a2 in sos:

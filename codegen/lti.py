@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TF"]
+__all__ = ["TF", "tf2ss"]
 
 
 def _trim(coeffs) -> tuple[float, ...]:
@@ -112,3 +112,19 @@ class TF:
     def from_dict(cls, d: dict) -> "TF":
         """Inverse of :meth:`to_dict`."""
         return cls(tuple(d["num"]), tuple(d["den"]))
+
+
+def tf2ss(num, den):
+    """``scipy.signal.tf2ss`` with the numerator's leading zeros stripped first.
+
+    tf2ss strips them itself and pads the numerator back to the denominator's
+    length, so the realization is the same; stripped here, it raises no
+    BadCoefficients warning for what is only a relative degree (a strictly
+    proper discrete G, a delay).
+    """
+    import scipy.signal
+
+    num = np.asarray(num, dtype=float)
+    if num.ndim == 1 and np.any(num != 0.0):
+        num = np.trim_zeros(num, "f")
+    return scipy.signal.tf2ss(num, den)

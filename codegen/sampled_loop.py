@@ -17,6 +17,7 @@ import scipy.signal
 
 from codegen.design import Design
 from codegen.discretize import DiscreteSystem
+from codegen.lti import tf2ss
 from codegen.models import linear_model, lumped_mass_plant
 
 __all__ = ["SampledLoopCheck", "sampled_loop_poles", "check_sampled_loop"]
@@ -30,7 +31,7 @@ def _dss(d: DiscreteSystem):
     num = np.concatenate([num, np.zeros(n - len(num))])
     den = np.concatenate([den, np.zeros(n - len(den))])
     # Powers of z^-1 padded to equal length are the same coefficients in powers of z.
-    return scipy.signal.tf2ss(num, den)
+    return tf2ss(num, den)
 
 
 def sampled_loop_poles(A, B, C, controller: DiscreteSystem) -> np.ndarray:
@@ -82,7 +83,7 @@ def check_sampled_loop(design: Design, controller: DiscreteSystem, *, grid_point
     num, den = family.coefficients(grid)
     worst_grid = 0.0
     for n_row, d_row in zip(num, den):
-        A, B, C, _ = scipy.signal.tf2ss(n_row, d_row)
+        A, B, C, _ = tf2ss(n_row, d_row)
         worst_grid = max(worst_grid, float(np.max(np.abs(sampled_loop_poles(A, B, C, controller)))))
     masses: tuple[float, ...] = (plant.parameters.mp,)
     if plant.payload is not None:

@@ -34,7 +34,7 @@ CASES = [
     # (description, old, new, field path, words expected in the message)
     ("wrong type", "m  = 0.1                          # kg, slider", 'm = "heavy"', "plant.parameters.m", "a number"),
     ("negative mass", "mp = 0.2                          # kg, payload (nominal)", "mp = -0.2", "plant.parameters.mp",
-     "> 0 (kg)"),
+     ">= 1e-06 and <= 1e+06 (kg)"),
     ("missing field", "l2 = 0.7                          # m\n", "", "plant.parameters.l2", "missing"),
     ("unknown key", "c2 = 0.01                         # N m s/rad, joint 2",
      "c2 = 0.01\nc3 = 0.5", "plant.parameters.c3", "unknown key"),

@@ -20,7 +20,7 @@ import numpy as np
 
 from codegen.lti import TF
 
-__all__ = ["check_physics", "MIN_POLE_PERIOD_PRODUCT", "MAX_ROOT_RAD_S", "MAX_COEFFICIENT",
+__all__ = ["check_physics", "check_filter", "MIN_POLE_PERIOD_PRODUCT", "MAX_ROOT_RAD_S", "MAX_COEFFICIENT",
            "MIN_SQUARE_PERIODS",
            "MAX_SIMULATION_STEPS", "MIN_TRAVEL_RESOLUTIONS"]
 
@@ -62,9 +62,14 @@ def _fmt_root(p: complex) -> str:
     return f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g}{p.imag:+.6g}j"
 
 
-def _check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | None, *, integrator_ok: bool,
+def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | None, *, integrator_ok: bool,
                   report: Report) -> bool:
-    """Roots, coefficients and poles of the controller or prefilter; False when a problem was reported."""
+    """Roots, coefficients and poles of a filter (G, F, a sensor); False when a problem was reported.
+
+    ``table`` is the design file's table (for the ``poles[i]`` paths of the factored form) or None;
+    ``period_s`` the control period (None: no check of slow poles against it); ``integrator_ok``
+    allows poles at 0 (a controller's integrator), else every pole must have a negative real part.
+    """
     ok = True
     roots = np.concatenate([tf.poles(), tf.zeros()]) if tf.order or len(tf.num) > 1 else np.zeros(0)
     if np.any(~np.isfinite(roots)) or np.any(np.abs(roots) > MAX_ROOT_RAD_S):
@@ -88,8 +93,8 @@ def _check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | No
                                f"{_fmt_root(p)} rad/s makes the controller itself unstable")
             ok = False
         elif not integrator_ok and p.real >= 0:
-            report(path, item, f"a pole with negative real part (rad/s): the prefilter runs open loop, "
-                               f"{_fmt_root(p)} rad/s makes its output grow without bound")
+            report(path, item, f"a pole with negative real part (rad/s): {name} runs outside the loop, "
+                               f"and a pole at {_fmt_root(p)} rad/s makes its output grow without bound")
             ok = False
         elif period_s is not None and abs(p) * period_s < MIN_POLE_PERIOD_PRODUCT:
             report(path, item, f"a pole with |p| >= {MIN_POLE_PERIOD_PRODUCT:g} / sampling.control_period_s = "
@@ -154,10 +159,10 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
     period = sampling.control_period_s if sampling is not None else None
     filters_ok = True
     if controller is not None:
-        filters_ok &= _check_filter("controller", controller, document.get("controller"), period,
+        filters_ok &= check_filter("controller", controller, document.get("controller"), period,
                                     integrator_ok=True, report=report)
     if prefilter is not None and isinstance(document.get("prefilter"), Mapping):
-        filters_ok &= _check_filter("prefilter", prefilter, document.get("prefilter"), period,
+        filters_ok &= check_filter("prefilter", prefilter, document.get("prefilter"), period,
                                     integrator_ok=False, report=report)
     if filters_ok and controller is not None:
         # One problem for the controller: the template is checked once the pendulum's loop holds.

@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from codegen.discretize import Section
 from codegen.fixed.realize import cascade_tf
+from codegen.lti import tf2ss
 
 __all__ = ["plant_family", "loop_radius", "stability_check", "PAYLOAD_SAMPLES"]
 
@@ -76,7 +76,7 @@ def loop_radius(plant_abc, num, den, T: float) -> float:
     n = max(len(num), len(den))
     num = np.concatenate([num, np.zeros(n - len(num))])
     den = np.concatenate([den, np.zeros(n - len(den))])
-    Ag, Bg, Cg, Dg = scipy.signal.tf2ss(num, den)   # equal lengths: powers of z^-1 read as powers of z
+    Ag, Bg, Cg, Dg = tf2ss(num, den)   # equal lengths: powers of z^-1 read as powers of z
     top = np.hstack([Ad - Bd @ (Dg * Cd), Bd @ Cg]) if Ag.size else Ad - Bd @ (Dg * Cd)
     if Ag.size:
         Acl = np.vstack([top, np.hstack([-Bg @ Cd, Ag])])

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.lti import TF
+from codegen.lti import TF, tf2ss
 from codegen.models.linear import LinearModel
 
 __all__ = ["Mode", "closed_loop_poles", "closed_loop_modes", "modes_from_poles"]
@@ -53,11 +53,9 @@ def closed_loop_poles(model: LinearModel, controller: TF) -> np.ndarray:
     controllable canonical realization form one block matrix whose eigenvalues
     are returned, sorted by magnitude.
     """
-    import scipy.signal
-
     A, B, C, _ = model.state_space()
     Cx = C[:1]
-    Ag, Bg, Cg, Dg = scipy.signal.tf2ss(controller.num, controller.den)
+    Ag, Bg, Cg, Dg = tf2ss(controller.num, controller.den)
     # u = Cg xg + Dg e, e = -Cx x (reference zero), xg' = Ag xg + Bg e; a static G has no xg.
     if Ag.shape[0]:
         Acl = np.vstack([np.hstack([A - B @ (Dg * Cx), B @ Cg]), np.hstack([-Bg @ Cx, Ag])])

@@ -51,8 +51,10 @@ import re
 
 import numpy as np
 
+from codegen.design.physics import check_filter
 from codegen.design.reader import Reader, is_finite_number
 from codegen.design.tfspec import read_tf
+from codegen.errors import Problem
 from codegen.lti import TF
 from codegen.qft.problem import (SPEC_KINDS, CheckOptions, Limit, PrefilterOptions, QftProblem, Spec, Structure,
                                  SynthesisOptions)
@@ -410,6 +412,10 @@ def parse_qft(r: Reader, *, plant, plant_table: bool = False) -> QftProblem | No
     if sensor is not None and all(v == 0.0 for v in sensor.num):
         r.problem("sensor", sensor.to_dict(), "a sensor transfer function that is not zero")
         sensor = None
+    if sensor is not None and not check_filter(r.field_path("sensor"), sensor, None, None, integrator_ok=False,
+                                               report=lambda path, value, expected: r.problems.append(
+                                                   Problem(path, value, expected))):
+        sensor = None     # a sensor runs open loop: stable, and within the ranges of G and F
 
     qplant = None
     plant_r = r.section("plant", required=plant is None and not plant_table)
