@@ -113,7 +113,7 @@ def test_a_pole_too_slow_for_the_sample_period_is_refused(tmp_path, capsys):
      "inside limits.travel_range_m"),
     ("reference_range_m = [-0.5, 0.5]   # m, the operator reference is clamped to this range\n"
      "travel_range_m = [-0.6, 0.6]", "reference_range_m = [-1e-9, 1e-9]\ntravel_range_m = [-1e-9, 1e-9]",
-     "limits.travel_range_m", "100 x fixed_point.position_resolution_m"),
+     "limits.travel_range_m", "100 encoder counts"),
     ("force_limit_n = 20.0", "force_limit_n = 0.0005", "actuator.force_limit_n", "16 DAC codes"),
     ("lead_m_per_rev = 0.01", "lead_m_per_rev = 1000.0", "sensor.encoder.lead_m_per_rev",
      "fixed_point.position_resolution_m"),
@@ -220,3 +220,13 @@ def test_warnings_stay_off_the_terminal_of_a_command(tmp_path):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path,
                           timeout=120)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def test_a_template_plant_with_infinite_coefficients_is_one_line():
+    # The parser checks the coefficients on a 3-point grid (K = 8, 10, 12); the 5-point template hits K = 9.
+    text = _sub(_sub(_sub(_text("qft_example"), 'num = ["K"]', 'num = ["K/(K-9)"]'),
+                     "template_points = 3 ", "template_points = 5 "), "[qft]\n", "[qft]\nphase_step_deg = 2.0\n")
+    with pytest.raises(DesignError) as info:
+        load_design_text(text.encode(), "x.toml")
+    assert info.value.lines() == ["qft.plant: got {'template_points': 5}, expected coefficients that are finite on "
+                                  "every plant of the template grid (LinAlgError)"]

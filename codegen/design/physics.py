@@ -22,7 +22,7 @@ from codegen.lti import TF
 
 __all__ = ["check_physics", "check_filter", "MIN_POLE_PERIOD_PRODUCT", "MAX_ROOT_RAD_S", "MAX_COEFFICIENT",
            "MIN_SQUARE_PERIODS",
-           "MAX_SIMULATION_STEPS", "MIN_TRAVEL_RESOLUTIONS"]
+           "MAX_SIMULATION_STEPS", "MIN_TRAVEL_COUNTS"]
 
 # |p| T of the slowest nonzero pole of G and F, at least: below it the discrete pole sits
 # within 1e-5 of z = 1, where float32 coefficients (24-bit mantissa) keep under 1 % of
@@ -33,7 +33,7 @@ MAX_ROOT_RAD_S = 1e7          # rad/s: poles and zeros of G and F
 MAX_COEFFICIENT = 1e12        # coefficients of G and F once den is monic
 MIN_SQUARE_PERIODS = 4        # control periods per square-wave period: two samples per level at least
 MAX_SIMULATION_STEPS = 100_000   # control periods per simulated run (the time budget of design and simulate)
-MIN_TRAVEL_RESOLUTIONS = 100     # position resolutions the travel range must span
+MIN_TRAVEL_COUNTS = 100          # encoder counts the travel range must span
 
 Report = Callable[[str, object, str], None]
 
@@ -139,8 +139,14 @@ def _check_template_loop(qft, controller: TF, report: Report) -> None:
     from codegen.qft.check import robust_stability
 
     samples = qft.plant_grid()
-    with np.errstate(all="ignore"):
-        rs = robust_stability(qft, controller, samples)
+    try:
+        with np.errstate(all="ignore"):
+            rs = robust_stability(qft, controller, samples)
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as exc:
+        # The parser checks the coefficients on a 3-point grid; the template's grid is finer.
+        report("qft.plant", {"template_points": qft.template_points},
+               f"coefficients that are finite on every plant of the template grid ({type(exc).__name__})")
+        return
     if not rs.stable:
         worst = ", ".join(f"{k} = {v:g}" for k, v in rs.worst_plant.items())
         report("controller", controller.to_dict(),
@@ -183,16 +189,19 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
         if simulation.amplitude_m > reach:
             report("simulation.amplitude_m", simulation.amplitude_m,
                    f"an amplitude <= {reach:g} m, inside limits.reference_range_m")
+    encoder_ok = encoder is not None
     if fixed_point is not None:
         res = fixed_point.position_resolution_m
-        if limits is not None:
-            span = limits.travel_range_m[1] - limits.travel_range_m[0]
-            if span < MIN_TRAVEL_RESOLUTIONS * res:
-                report("limits.travel_range_m", list(limits.travel_range_m),
-                       f"a range at least {MIN_TRAVEL_RESOLUTIONS} x fixed_point.position_resolution_m = "
-                       f"{MIN_TRAVEL_RESOLUTIONS * res:g} m wide")
         if encoder is not None and encoder.metres_per_count > res:
+            encoder_ok = False
             report("sensor.encoder.lead_m_per_rev", encoder.lead_m_per_rev,
                    f"a lead giving at most fixed_point.position_resolution_m = {res:g} m per count "
                    f"(lead / (counts_per_rev x quadrature) is {encoder.metres_per_count:.6g} m): the encoder "
                    f"must resolve the positions the controller works to")
+    if encoder_ok and limits is not None:
+        # The travel must be resolved by the sensor: a range of a few counts is a typing error.
+        span = limits.travel_range_m[1] - limits.travel_range_m[0]
+        if span < MIN_TRAVEL_COUNTS * encoder.metres_per_count:
+            report("limits.travel_range_m", list(limits.travel_range_m),
+                   f"a range at least {MIN_TRAVEL_COUNTS} encoder counts wide ({MIN_TRAVEL_COUNTS} x "
+                   f"{encoder.metres_per_count:.6g} m = {MIN_TRAVEL_COUNTS * encoder.metres_per_count:.6g} m)")

@@ -64,8 +64,9 @@ def parse_fixed_point(r: Reader | None) -> FixedPointSpec | None:
     if r is None:
         return d
     headroom = r.number("headroom", unit="-, fraction of the guaranteed bound", default=d.headroom, ge=0, le=8)
-    pos = r.number("position_resolution_m", unit="m", default=d.position_resolution_m, gt=0)
-    force = r.number("force_resolution_n", unit="N", default=d.force_resolution_n, gt=0)
+    # Bounded to values a 16- or 32-bit word can mean for a crane: a picometre (newton) to a metre (kilonewton).
+    pos = r.number("position_resolution_m", unit="m", default=d.position_resolution_m, ge=1e-12, le=1.0)
+    force = r.number("force_resolution_n", unit="N", default=d.force_resolution_n, ge=1e-12, le=1e3)
     shift = r.integer("max_post_shift", unit="bits", default=d.max_post_shift, ge=0, le=12)
     feedback = r.boolean("error_feedback", default=d.error_feedback)
     if None in (headroom, pos, force, shift, feedback):
