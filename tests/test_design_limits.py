@@ -250,3 +250,44 @@ def test_control_period_and_steps_at_their_limits():
 def test_the_budget_is_stated_in_the_readme():
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert "Design-file limits" in text and "2 GiB" in text
+
+
+# ------------------------------------------------------------ filters and the shaper
+def test_a_filter_of_order_above_20_is_one_line():
+    from codegen.design.tfspec import MAX_ORDER
+
+    zeros = ", ".join(["-1.0"] * 100_000)
+    _one_problem(_sub(_text("pendulum"), "zeros = [-1.616]", f"zeros = [{zeros}]"), "controller.zeros")
+    pairs = ", ".join(["[-1.0, 2.0]"] * (MAX_ORDER // 2 + 1))
+    _one_problem(_sub(_text("pendulum"), "poles = [-17.46, -29.17]", f"poles = [{pairs}]"), "controller")
+    den = ", ".join(["1.0"] * (MAX_ORDER + 2))
+    _one_problem(_sub(_text("qft_example"), "den = [1.0, 4.0] }", f"den = [{den}] }}"),
+                 "qft.specs.output_disturbance.weight.den")
+
+
+def _explicit_shaper(n_modes: int, kind: str) -> str:
+    text = _text("pendulum")
+    i = text.index("explicit_modes = [")
+    j = text.index("]\ntype = ", i)
+    modes = ", ".join(f"{{ wn_rad_s = {2 + 1.7 * k:g}, zeta = 0.05 }}" for k in range(n_modes))
+    text = text[:i] + f"explicit_modes = [{modes}" + text[j:]
+    text = _sub(_sub(text, 'mode_source = "computed"', 'mode_source = "explicit"'), 'type = "zvd"', f'type = "{kind}"')
+    return _sub(text, "zvdn_order = 3", "zvdn_order = 20")
+
+
+def test_too_many_explicit_modes_are_one_line():
+    from codegen.shaper.spec import MAX_EXPLICIT_MODES
+
+    _one_problem(_explicit_shaper(MAX_EXPLICIT_MODES + 1, "zv"), "shaper.explicit_modes")
+
+
+def test_a_shaper_convolution_beyond_its_bound_is_one_line(tmp_path, capsys):
+    # Six 22-impulse ZVDN stages convolve to 1.1e8 impulses: this was a MemoryError.
+    from codegen.cli import main
+
+    path = tmp_path / "shaper.toml"
+    path.write_text(_explicit_shaper(6, "zvdn"))
+    assert main(["build", "--target", "float32", "--design", str(path), "--out", str(tmp_path / "o")]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("codegen build: shaper.type: got "), lines
+    assert not (tmp_path / "o").exists()

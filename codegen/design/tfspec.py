@@ -16,7 +16,12 @@ from __future__ import annotations
 from codegen.design.reader import Reader, is_finite_number
 from codegen.lti import TF
 
-__all__ = ["read_tf", "read_roots"]
+__all__ = ["read_tf", "read_roots", "MAX_ORDER"]
+
+# Degree of num and den at most: a filter of higher order is no controller, prefilter, sensor or
+# weight a design needs, its coefficients lose every digit (a polynomial of degree n from its
+# roots amplifies their errors like 2^n), and np.poly of n roots costs n^2.
+MAX_ORDER = 20
 
 _FORMS = "either num and den (descending powers of s) or gain, zeros and poles (rad/s)"
 
@@ -29,8 +34,8 @@ def read_roots(r: Reader, key: str) -> list[complex] | None:
     """A list of roots: numbers (real) or [re, im] pairs (a conjugate pair each)."""
     expected = "a list of roots: numbers, or [re, im] pairs for complex pairs (rad/s)"
     value = r.raw(key, default=[], expected=expected)
-    if not isinstance(value, list):
-        r.problem(key, value, expected)
+    if not isinstance(value, list) or len(value) > MAX_ORDER:
+        r.problem(key, value, f"{expected}, at most {MAX_ORDER}")
         return None
     roots: list[complex] = []
     for i, item in enumerate(value):
@@ -66,8 +71,8 @@ def read_tf(r: Reader | None, *, proper: bool = True) -> TF | None:
             r.raw(k, default=None)
         return None
     if has_poly:
-        num = r.number_list("num", unit="coefficients, descending powers of s", min_len=1)
-        den = r.number_list("den", unit="coefficients, descending powers of s", min_len=1)
+        num = r.number_list("num", unit="coefficients, descending powers of s", min_len=1, max_len=MAX_ORDER + 1)
+        den = r.number_list("den", unit="coefficients, descending powers of s", min_len=1, max_len=MAX_ORDER + 1)
         if num is None or den is None:
             return None
         if all(v == 0 for v in den):
@@ -79,6 +84,9 @@ def read_tf(r: Reader | None, *, proper: bool = True) -> TF | None:
         zeros = read_roots(r, "zeros")
         poles = read_roots(r, "poles")
         if gain is None or zeros is None or poles is None:
+            return None
+        if max(len(zeros), len(poles)) > MAX_ORDER:      # [re, im] pairs count twice
+            r.problem(None, {"zeros": len(zeros), "poles": len(poles)}, f"at most {MAX_ORDER} zeros and poles")
             return None
         tf = TF.from_zpk(zeros, poles, gain)
     else:

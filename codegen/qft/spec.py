@@ -8,17 +8,17 @@ input :func:`parse_qft` returns None and the schema raises one
 Schema (units in brackets; defaults after ``=``)::
 
     [qft]
-    frequencies_rad_s = [...]        # design frequencies [rad/s], > 0, strictly increasing, >= 1
+    frequencies_rad_s = [...]        # design frequencies [rad/s], in [1e-6, 1e6], strictly increasing, 1 to 1000
     template_points = 5              # plant-grid points per uncertain parameter (>= 2), corners included
-    phase_range_deg = [-360, 0]      # phase grid of the bounds [deg]
-    phase_step_deg = 1.0             # its step [deg]
+    phase_range_deg = [-360, 0]      # phase grid of the bounds [deg], within [-1080, 360]
+    phase_step_deg = 1.0             # its step [deg], in [0.01, 10]
     sensor = { num = [1], den = [1] }   # H(s), default 1
 
     [qft.plant]                      # optional with a [plant] table (then Eq 8 of the pendulum)
     num = ["k"]                      # coefficient expressions of the parameters, descending powers of s
     den = ["tau", 1, 0]
     [qft.plant.parameters]
-    k   = { nominal = 2.0, min = 1.0, max = 3.0, unit = "rad/s" }   # nominal defaults to the midpoint
+    k   = { nominal = 2.0, min = 1.0, max = 3.0, unit = "rad/s" }   # nominal defaults to the midpoint; |values| <= 1e6
 
     [qft.specs.<kind>]               # kind: stability, input_disturbance, output_disturbance,
                                      #       control_effort (limit_db or weight), tracking (lower, upper)
@@ -42,6 +42,13 @@ Schema (units in brackets; defaults after ``=``)::
     [qft.check]
     points_per_decade = 100          # dense check grid
     template_points = 5              # plant grid of the check; default: template_points
+
+The grids are bounded as products, not only field by field (the budget: ``codegen design``
+under 2 GiB and about a minute; see ``MAX_*`` below and README "Design-file limits"):
+at most ``MAX_PLANTS`` plants in the template and in the check grid, constraint rows x design
+frequencies <= ``MAX_TEMPLATE_WORK``, rows x frequencies x phases <= ``MAX_BOUND_WORK`` (rows:
+plants, or ordered plant pairs when there is a tracking spec), check plants x check frequencies
+<= ``MAX_CHECK_WORK``.
 """
 
 from __future__ import annotations

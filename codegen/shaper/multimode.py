@@ -15,11 +15,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from codegen.errors import DesignError
 from codegen.shaper.sequence import ImpulseSequence
 
-__all__ = ["convolve", "merge_coincident", "cascade_vibration", "DEFAULT_MERGE_TOLERANCE"]
+__all__ = ["convolve", "merge_coincident", "cascade_vibration", "DEFAULT_MERGE_TOLERANCE", "MAX_CONVOLVED_IMPULSES"]
 
 DEFAULT_MERGE_TOLERANCE = 1e-9
+MAX_CONVOLVED_IMPULSES = 100_000   # impulses of a convolution before merging (memory: 16 bytes each, several arrays)
 """Impulses closer than this fraction of the sequence's duration (-) are merged."""
 
 
@@ -81,6 +83,12 @@ def convolve(stages: Sequence[ImpulseSequence], *, tolerance: float = DEFAULT_ME
     """
     if not stages:
         raise ValueError("convolve needs at least one impulse sequence")
+    sizes = [len(st.amplitudes) for st in stages]
+    if math.prod(sizes) > MAX_CONVOLVED_IMPULSES:
+        # The convolution holds prod(len) impulses before merging: beyond this it runs out of memory.
+        raise DesignError.single("shaper.type", f"stages of {sizes} impulses",
+                                 f"types whose convolution holds at most {MAX_CONVOLVED_IMPULSES} impulses "
+                                 f"(these give {math.prod(sizes):.3g}): shorter types or fewer modes")
     a = np.array([1.0])
     t = np.array([0.0])
     for st in stages:

@@ -46,6 +46,8 @@ STRUCTURES = ("sparse", "cascade")
 DEFAULT_CANDIDATES = ("zv", "mzv", "zvd", "ei", "zvdd", "2hump_ei", "3hump_ei")
 PERIOD_RELATIVE_TOLERANCE = 1e-9
 """period_s / control_period_s may differ from a whole number by this fraction of it (-)."""
+MAX_EXPLICIT_MODES = 16
+"""Explicit modes at most: even two-impulse stages convolve to 2^16 impulses, within the convolution's bound."""
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,9 @@ def _parse_modes(r: Reader) -> tuple[ShaperMode, ...] | None:
         wn = t.number("wn_rad_s", unit="rad/s", gt=0)
         zeta = t.number("zeta", unit="-, damping ratio of an underdamped mode", ge=0, lt=1)
         modes.append(None if None in (wn, zeta) else ShaperMode(wn, zeta, "explicit"))
+    if len(tables) > MAX_EXPLICIT_MODES:
+        r.problem("explicit_modes", f"{len(tables)} modes", f"a list of 1 to {MAX_EXPLICIT_MODES} modes")
+        return None
     return None if None in modes else tuple(modes)
 
 
