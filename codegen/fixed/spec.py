@@ -5,8 +5,9 @@ Fields (units in the names; defaults in brackets; the whole table is optional)::
     [fixed_point]
     headroom = 0.25                 # -, every node's format holds (1 + headroom) x its guaranteed bound  [0.25]
     position_resolution_m = 1e-4    # m, coarsest LSB allowed for a signal in metres (reference, shaper,
-                                    #    prefilter, measured position, error)                           [1e-4]
-    force_resolution_n = 0.01       # N, coarsest LSB allowed for the force command                      [0.01]
+                                    #    prefilter, measured position, error), in [1e-12, 1]; the encoder's
+                                    #    count must be at least this fine                               [1e-4]
+    force_resolution_n = 0.01       # N, coarsest LSB allowed for the force command, in [1e-12, 1e3]     [0.01]
     max_post_shift = 4              # bits, largest per-section post-shift: coefficients (after the
                                     #    format change folded into b) up to 2^max_post_shift in size    [4]
     error_feedback = true           # first-order error feedback (fraction saving) in every section      [true]
