@@ -291,3 +291,11 @@ def test_a_shaper_convolution_beyond_its_bound_is_one_line(tmp_path, capsys):
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("codegen build: shaper.type: got "), lines
     assert not (tmp_path / "o").exists()
+
+
+def test_simulate_at_the_longest_run_completes_within_the_budget(tmp_path):
+    # MAX_SIMULATION_STEPS control periods of the shipped design (100 s at 1 kHz).
+    longest = MAX_SIMULATION_STEPS * 0.001
+    text = _sub(_text("pendulum"), "duration_s = 30.0", f"duration_s = {longest!r}")
+    rc, err = _run_capped(["simulate"], text, tmp_path)
+    assert rc == 0 and "Traceback" not in err, err[-2000:]

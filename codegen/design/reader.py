@@ -194,7 +194,7 @@ class Reader:
         if max_len is not None and max_len == min_len:
             size = f"exactly {min_len} "
         elif max_len is not None:
-            size = f"{min_len} to {max_len} " if min_len else f"at most {max_len} "
+            size = f"at least {min_len} and at most {max_len} " if min_len else f"at most {max_len} "
         order = ", strictly increasing" if increasing else ""
         expected = f"a list of {size}numbers{(' ' + bounds) if bounds else ''}{order} ({unit})"
         present, value = self._get(key, default, expected)
