@@ -230,3 +230,14 @@ def test_a_template_plant_with_infinite_coefficients_is_one_line():
         load_design_text(text.encode(), "x.toml")
     assert info.value.lines() == ["qft.plant: got {'template_points': 5}, expected coefficients that are finite on "
                                   "every plant of the template grid (LinAlgError)"]
+
+
+def test_a_plant_too_stiff_for_the_rk4_step_is_refused():
+    # 1 kN s/m of slider friction puts a pole at 4.7e3 rad/s: one RK4 step per 1 ms diverges (was an
+    # OverflowError in the encoder model once the simulated state reached infinity, at c = 1e6).
+    text = _sub(_text("pendulum"), "c  = 1.0 ", "c  = 1e3 ")
+    with pytest.raises(DesignError) as info:
+        load_design_text(text.encode(), "x.toml")
+    assert [ln.split(":")[0] for ln in info.value.lines()] == ["simulation.rk4_substeps"]
+    assert "at least 2 RK4 steps" in info.value.lines()[0]
+    load_design_text(_sub(text, "rk4_substeps = 1 ", "rk4_substeps = 2 ").encode(), "x.toml")

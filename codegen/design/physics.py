@@ -34,6 +34,7 @@ MAX_COEFFICIENT = 1e12        # coefficients of G and F once den is monic
 MIN_SQUARE_PERIODS = 4        # control periods per square-wave period: two samples per level at least
 MAX_SIMULATION_STEPS = 100_000   # control periods per simulated run (the time budget of design and simulate)
 MIN_TRAVEL_COUNTS = 100          # encoder counts the travel range must span
+RK4_STEP_LIMIT = 2.5             # |lambda| h of RK4 at most: its stability region reaches 2.78 on the real axis
 
 Report = Callable[[str, object, str], None]
 
@@ -115,7 +116,7 @@ def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
                           plant.parameters.with_payload(mass, scale_inertia=plant.payload.inertia_scales_with_mass)))
     for label, params in cases:
         try:
-            with np.errstate(all="raise"):
+            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
                 model = linear_model(params, plant.variant)
                 cond = float(np.linalg.cond(model.M))
                 if not math.isfinite(cond) or cond > 1e12:
@@ -132,6 +133,29 @@ def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
                    f"{_fmt_root(complex(worst))} rad/s)")
             return False
     return True
+
+
+def _check_integration(plant, period_s: float, simulation, report: Report) -> None:
+    """RK4 at period / rk4_substeps must be stable on the plant's fastest pole (else the simulated plant diverges)."""
+    from codegen.models import linear_model
+
+    masses = [plant.parameters.mp] + (list(plant.payload.mass_range_kg) if plant.payload is not None else [])
+    fastest = 0.0
+    for mass in masses:
+        params = plant.parameters if plant.payload is None else plant.parameters.with_payload(
+            mass, scale_inertia=plant.payload.inertia_scales_with_mass)
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+                poles = linear_model(params, plant.variant).open_loop_poles()
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError):
+            return          # reported by the loop check
+        fastest = max(fastest, float(np.max(np.abs(poles))) if poles.size else 0.0)
+    need = math.ceil(fastest * period_s / RK4_STEP_LIMIT)
+    if need > simulation.rk4_substeps:
+        report("simulation.rk4_substeps", simulation.rk4_substeps,
+               f"at least {need} RK4 steps per control period: the plant's fastest pole ({fastest:.6g} rad/s) "
+               f"x step must stay <= {RK4_STEP_LIMIT:g} for the integration to be stable (or a shorter "
+               f"sampling.control_period_s)")
 
 
 def _check_template_loop(qft, controller: TF, report: Report) -> None:
@@ -175,6 +199,8 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
         if (plant is None or _check_pendulum_loop(plant, controller, report)) and qft is not None:
             _check_template_loop(qft, controller, report)
 
+    if simulation is not None and period is not None and plant is not None:
+        _check_integration(plant, period, simulation, report)
     if simulation is not None and period is not None:
         steps = simulation.duration_s / period
         if steps > MAX_SIMULATION_STEPS:
