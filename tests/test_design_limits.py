@@ -299,3 +299,11 @@ def test_simulate_at_the_longest_run_completes_within_the_budget(tmp_path):
     text = _sub(_text("pendulum"), "duration_s = 30.0", f"duration_s = {longest!r}")
     rc, err = _run_capped(["simulate"], text, tmp_path)
     assert rc == 0 and "Traceback" not in err, err[-2000:]
+
+
+@pytest.mark.parametrize("line,value", [("m  = 0.1 ", 1e6), ("l2 = 0.7", 1e-6)])
+def test_plant_parameter_extremes_simulate_and_build_or_are_one_line(tmp_path, line, value):
+    name = line.split()[0]
+    text = _sub(_text("pendulum"), line, f"{name} = {value!r}")
+    _assert_completes(["simulate", "--duration", "5"], text, tmp_path)
+    _assert_completes(["build", "--target", "q15", "--out", str(tmp_path / "out")], text, tmp_path)
