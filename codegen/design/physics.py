@@ -146,7 +146,10 @@ def _check_integration(plant, period_s: float, simulation, report: Report) -> No
             mass, scale_inertia=plant.payload.inertia_scales_with_mass)
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
-                poles = linear_model(params, plant.variant).open_loop_poles()
+                model = linear_model(params, plant.variant)
+                if not np.linalg.cond(model.M) <= 1e12:
+                    return  # ill conditioned: the loop check reports it
+                poles = model.open_loop_poles()
         except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError):
             return          # reported by the loop check
         fastest = max(fastest, float(np.max(np.abs(poles))) if poles.size else 0.0)
@@ -194,12 +197,14 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
     if prefilter is not None and isinstance(document.get("prefilter"), Mapping):
         filters_ok &= check_filter("prefilter", prefilter, document.get("prefilter"), period,
                                     integrator_ok=False, report=report)
+    plant_ok = True
     if filters_ok and controller is not None:
         # One problem for the controller: the template is checked once the pendulum's loop holds.
-        if (plant is None or _check_pendulum_loop(plant, controller, report)) and qft is not None:
+        plant_ok = plant is None or _check_pendulum_loop(plant, controller, report)
+        if plant_ok and qft is not None:
             _check_template_loop(qft, controller, report)
 
-    if simulation is not None and period is not None and plant is not None:
+    if simulation is not None and period is not None and plant is not None and plant_ok:
         _check_integration(plant, period, simulation, report)
     if simulation is not None and period is not None:
         steps = simulation.duration_s / period
