@@ -5,8 +5,9 @@ Fields (units in the names; defaults in brackets; the whole table is optional)::
     [fixed_point]
     headroom = 0.25                 # -, every node's format holds (1 + headroom) x its guaranteed bound  [0.25]
     position_resolution_m = 1e-4    # m, coarsest LSB allowed for a signal in metres (reference, shaper,
-                                    #    prefilter, measured position, error)                           [1e-4]
-    force_resolution_n = 0.01       # N, coarsest LSB allowed for the force command                      [0.01]
+                                    #    prefilter, measured position, error), in [1e-12, 1]; the encoder's
+                                    #    count must be at least this fine                               [1e-4]
+    force_resolution_n = 0.01       # N, coarsest LSB allowed for the force command, in [1e-12, 1e3]     [0.01]
     max_post_shift = 4              # bits, largest per-section post-shift: coefficients (after the
                                     #    format change folded into b) up to 2^max_post_shift in size    [4]
     error_feedback = true           # first-order error feedback (fraction saving) in every section      [true]
@@ -64,8 +65,9 @@ def parse_fixed_point(r: Reader | None) -> FixedPointSpec | None:
     if r is None:
         return d
     headroom = r.number("headroom", unit="-, fraction of the guaranteed bound", default=d.headroom, ge=0, le=8)
-    pos = r.number("position_resolution_m", unit="m", default=d.position_resolution_m, gt=0)
-    force = r.number("force_resolution_n", unit="N", default=d.force_resolution_n, gt=0)
+    # Bounded to values a 16- or 32-bit word can mean for a crane: a picometre (newton) to a metre (kilonewton).
+    pos = r.number("position_resolution_m", unit="m", default=d.position_resolution_m, ge=1e-12, le=1.0)
+    force = r.number("force_resolution_n", unit="N", default=d.force_resolution_n, ge=1e-12, le=1e3)
     shift = r.integer("max_post_shift", unit="bits", default=d.max_post_shift, ge=0, le=12)
     feedback = r.boolean("error_feedback", default=d.error_feedback)
     if None in (headroom, pos, force, shift, feedback):
