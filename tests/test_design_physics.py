@@ -158,9 +158,7 @@ def _build_error_literals() -> list[tuple[str, str]]:
     return out
 
 
-@pytest.mark.parametrize("where,literal", [pytest.param(w, lit, marks=pytest.mark.xfail(
-    w == "fixed/context.py", reason="codegen/fixed/context.py belongs to another part of issue 11", strict=True))
-    for w, lit in _build_error_literals()], ids=lambda v: v if "/" in str(v) else None)
+@pytest.mark.parametrize("where,literal", _build_error_literals(), ids=lambda v: v if "/" in str(v) else None)
 def test_every_build_error_raise_site_names_a_field(where, literal):
     assert FIELD_FORM.match(literal), (where, literal)
 

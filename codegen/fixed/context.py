@@ -224,12 +224,14 @@ def check_quantized_loop(design: Design, ft: FixedTables) -> None:
     for name, rows in st["sections"].items():
         for i, row in enumerate(rows):
             if row["max_radius_quantized"] >= 1.0:
-                raise BuildError(f"fixed_point: {ft.target.name} {name} section {i} has a pole at |z| = "
-                                 f"{row['max_radius_quantized']:.9g} after quantization")
+                raise BuildError(f"{name}: got a pole at |z| = {row['max_radius_quantized']:.9g} in section {i} "
+                                 f"after {ft.target.name} quantization, expected every pole strictly inside the "
+                                 f"unit circle after quantization (a finer target, or poles further from |z| = 1)")
     for p in st["loop"]:
         if p["radius_quantized"] >= 1.0 > p["radius_float64"]:
-            raise BuildError(f"fixed_point: {ft.target.name} quantized controller destabilizes the loop on "
-                             f"{p['plant']} (pole radius {p['radius_quantized']:.9g}, float64 {p['radius_float64']:.9g})")
+            raise BuildError(f"controller: got a closed loop unstable on {p['plant']} after {ft.target.name} "
+                             f"quantization (pole radius {p['radius_quantized']:.9g}, float64 "
+                             f"{p['radius_float64']:.9g}), expected a quantized loop stable on every plant of the family")
 
 
 def fixed_render_context(design: Design, target: str, tables=None) -> dict:

@@ -169,5 +169,6 @@ def test_a_build_that_quantization_destabilizes_fails(design, monkeypatch):
     check_quantized_loop(design, ft)                       # the built-in design passes
     broken = dict(real, loop=[dict(real["loop"][0], radius_quantized=1.0000001)] + real["loop"][1:])
     monkeypatch.setattr(stability, "stability_check", lambda d, t: broken)
-    with pytest.raises(BuildError, match="destabilizes the loop on design model"):
+    with pytest.raises(BuildError, match=r"^controller: got a closed loop unstable on design model.* after q15 "
+                                         r"quantization .*, expected a quantized loop stable"):
         check_quantized_loop(design, ft)
