@@ -12,8 +12,10 @@ any other SISO plant is written the same way in a design file::
     k   = { nominal = 2.0, min = 1.0, max = 3.0 }
     tau = { nominal = 0.5, min = 0.4, max = 0.6, unit = "s" }
 
-Expressions are parsed once with sympy (no ``eval``) and compiled to numpy, so
-that a whole parameter grid evaluates in one vectorized call.
+Expressions are read by :mod:`codegen.expr` (a whitelist over Python's syntax
+tree; the text is never evaluated), turned into sympy expressions and compiled to
+numpy with ``sympy.lambdify``, so that a whole parameter grid evaluates in one
+vectorized call.
 """
 
 from __future__ import annotations
@@ -24,15 +26,19 @@ from functools import cached_property
 
 import numpy as np
 
+from codegen.expr import parse
 from codegen.lti import TF
 
 __all__ = ["Parameter", "UncertainPlant", "parse_expression"]
 
-_ALLOWED_FUNCS = ("sqrt", "exp", "log", "sin", "cos", "tan", "pi")
-
 
 def parse_expression(text: str, names: set[str]):
     """Parse a coefficient expression into a sympy expression.
+
+    Delegates to :func:`codegen.expr.parse`: the text is read as a syntax tree
+    and checked against a whitelist (numbers, ``names``, ``pi``, ``e``,
+    ``+ - * / **`` with constant bounded exponents, and a few named functions);
+    it is never evaluated as Python.
 
     Parameters
     ----------
@@ -44,32 +50,15 @@ def parse_expression(text: str, names: set[str]):
     Returns
     -------
     sympy.Expr
+        Names are ``sympy.Symbol(name, real=True)``.
 
     Raises
     ------
     ValueError
-        If the text does not parse or uses a name outside ``names``; the
-        message says which.
+        If the text is not such an expression; the message names the
+        offending construct.
     """
-    import sympy
-    from sympy.parsing.sympy_parser import parse_expr, standard_transformations
-
-    local = {n: sympy.Symbol(n, real=True) for n in names}
-    for fn in _ALLOWED_FUNCS:
-        local.setdefault(fn, getattr(sympy, fn))
-    try:
-        # global_dict restricted to sympy's numeric atoms: no builtins reach the parser.
-        expr = parse_expr(text, local_dict=local, global_dict={"Integer": sympy.Integer, "Float": sympy.Float,
-                                                               "Rational": sympy.Rational, "Symbol": sympy.Symbol},
-                          transformations=standard_transformations, evaluate=True)
-    except Exception as exc:  # sympy raises many kinds (SyntaxError, TokenError, TypeError)
-        raise ValueError(f"does not parse ({type(exc).__name__})") from None
-    if not isinstance(expr, sympy.Expr):
-        raise ValueError("is not an arithmetic expression")
-    unknown = sorted(str(s) for s in expr.free_symbols if str(s) not in names)
-    if unknown:
-        raise ValueError(f"uses unknown name(s) {', '.join(unknown)}")
-    return expr
+    return parse(text, names).sympy
 
 
 @dataclass(frozen=True)

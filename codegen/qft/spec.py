@@ -46,6 +46,7 @@ Schema (units in brackets; defaults after ``=``)::
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 
@@ -56,7 +57,9 @@ from codegen.design.tfspec import read_tf
 from codegen.lti import TF
 from codegen.qft.problem import (SPEC_KINDS, CheckOptions, Limit, PrefilterOptions, QftProblem, Spec, Structure,
                                  SynthesisOptions)
-from codegen.uncertain import Parameter, UncertainPlant, parse_expression
+from codegen import expr as expressions
+from codegen.expr import Expression, check_over_box, interval_bounds
+from codegen.uncertain import Parameter, UncertainPlant
 
 __all__ = ["parse_qft", "QftProblem"]
 
@@ -96,7 +99,8 @@ def _parse_parameter(r: Reader, name: str) -> Parameter | None:
     return Parameter(name, nominal, lo, hi, unit or "")
 
 
-def _parse_coefficients(r: Reader, key: str, names: set[str]) -> tuple[str, ...] | None:
+def _parse_coefficients(r: Reader, key: str, names: set[str]) -> list[tuple[str, Expression]] | None:
+    """The coefficient list ``key`` as (text, parsed expression) pairs, or None when bad."""
     expected = "a non-empty list of coefficients (numbers or expressions of the parameters), descending powers of s"
     value = r.raw(key, expected=expected)
     if value is None:
@@ -107,18 +111,72 @@ def _parse_coefficients(r: Reader, key: str, names: set[str]) -> tuple[str, ...]
     out = []
     for i, item in enumerate(value):
         if _is_num(item):
-            out.append(repr(float(item)))
-            continue
-        if not isinstance(item, str):
+            item_text = repr(float(item))
+        elif isinstance(item, str):
+            item_text = item
+        else:
             r.problem(f"{key}[{i}]", item, "a number or an expression string")
             return None
         try:
-            parse_expression(item, names)
+            out.append((item_text, expressions.parse(item_text, names)))
         except ValueError as exc:
             r.problem(f"{key}[{i}]", item, f"an expression of the parameters {sorted(names)} ({exc})")
             return None
-        out.append(item)
-    return tuple(out)
+    return out
+
+
+def _point_text(point: dict) -> str:
+    return ", ".join(f"{k} = {v:.6g}" for k, v in sorted(point.items())) or "every point"
+
+
+def _box_text(box: dict) -> str:
+    return ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in sorted(box.items()))
+
+
+def _box_samples(params: list[Parameter]) -> list[dict]:
+    """Points tried before the interval proof: the two extreme corners, the nominal point and,
+    for up to 6 uncertain parameters, every point of the 3-per-parameter grid."""
+    lo = {p.name: p.min for p in params}
+    hi = {p.name: p.max for p in params}
+    nominal = {p.name: p.nominal for p in params}
+    points = [nominal, lo, hi]
+    if sum(not p.is_fixed for p in params) <= 6:
+        axes = [[p.min, 0.5 * (p.min + p.max), p.max] if not p.is_fixed else [p.min] for p in params]
+        points += [dict(zip(lo, combo)) for combo in itertools.product(*axes)]
+    return points
+
+
+def _check_coefficients_over_box(r: Reader, params: list[Parameter], coeffs: dict[str, list]) -> bool:
+    """Every coefficient finite over the whole parameter box and the leading denominator coefficient of one
+    strict sign there, each proved by interval arithmetic with bisection (codegen.expr.check_over_box)."""
+    box = {p.name: (p.min, p.max) for p in params}
+    samples = _box_samples(params)
+    for key, items in coeffs.items():
+        for i, (text, e) in enumerate(items):
+            sub = {k: v for k, v in box.items() if k in e.names}
+            pts = [{k: v for k, v in pt.items() if k in e.names} for pt in samples]
+            res = check_over_box(e, sub, require="finite", samples=pts)
+            if not res.proved:
+                why = (f"not finite at {_point_text(res.witness)}" if res.witness is not None else
+                       f"interval arithmetic could not prove it finite on {_box_text(res.undecided)}")
+                r.problem(f"{key}[{i}]", text, f"a coefficient that is finite over the parameter box ({why})")
+                return False
+    text, e = coeffs["den"][0]
+    sub = {k: v for k, v in box.items() if k in e.names}
+    pts = [{k: v for k, v in pt.items() if k in e.names} for pt in samples]
+    res = check_over_box(e, sub, require="sign", samples=pts)
+    if res.proved:
+        return True
+    if res.witness is None:
+        why = (f"interval arithmetic could not prove its sign on {_box_text(res.undecided)}, "
+               f"where it may vanish")
+    elif res.value == 0.0:
+        why = f"it vanishes at {_point_text(res.witness)}"
+    else:
+        first = "positive" if res.sign > 0 else "negative"
+        why = f"{first} at the nominal point but {res.value:.6g} at {_point_text(res.witness)}"
+    r.problem("den[0]", text, f"a leading denominator coefficient that keeps its sign over the parameter box ({why})")
+    return False
 
 
 def _parse_qft_plant(r: Reader) -> UncertainPlant | None:
@@ -137,38 +195,43 @@ def _parse_qft_plant(r: Reader) -> UncertainPlant | None:
         r.raw("num", default=None)
         r.raw("den", default=None)
         return None
-    num = _parse_coefficients(r, "num", names)
-    den = _parse_coefficients(r, "den", names)
-    if num is None or den is None:
+    num_e = _parse_coefficients(r, "num", names)
+    den_e = _parse_coefficients(r, "den", names)
+    if num_e is None or den_e is None:
         return None
-    plant = UncertainPlant(num=num, den=den, parameters=tuple(params))
-    # Properness and a non-vanishing leading denominator coefficient over the box
-    # (checked on a grid with 3 points per parameter: every corner, edge midpoint and the centre).
-    samples = np.vstack([plant.grid(3), plant.nominal_point()[None, :]]) if params else np.zeros((1, 0))
-    try:
-        with np.errstate(all="ignore"):
-            cn, cd = plant.coefficients(samples)
-    except Exception as exc:  # a math domain error of an expression
-        r.problem("num", list(num), f"expressions that evaluate over the parameter box ({type(exc).__name__})")
+    # Proved over the whole box, not just sampled: finite coefficients, a leading denominator coefficient
+    # that keeps one strict sign (so the degree and the pole count never change inside the box).
+    if not _check_coefficients_over_box(r, params, {"num": num_e, "den": den_e}):
         return None
-    if not (np.all(np.isfinite(cn)) and np.all(np.isfinite(cd))):
-        r.problem("den", list(den), "coefficients that are finite over the whole parameter box")
-        return None
+    num = tuple(t for t, _ in num_e)
+    den = tuple(t for t, _ in den_e)
+    box = {p.name: (p.min, p.max) for p in params}
+    # Leading numerator terms that are zero everywhere on the box (sympy's 0, or an interval of [0, 0]).
     lead = 0
-    while lead < len(num) - 1 and np.all(cn[:, lead] == 0.0):
+    while lead < len(num) - 1 and (num_e[lead][1].sympy == 0 or
+                                   interval_bounds(num_e[lead][1], box) == (0.0, 0.0)):
         lead += 1
     num = num[lead:]
-    if np.any(cd[:, 0] == 0.0):
-        r.problem("den[0]", den[0], "a leading denominator coefficient that is nonzero over the parameter box")
-        return None
     if len(num) > len(den):
         r.problem(None, f"num of degree {len(num) - 1} over den of degree {len(den) - 1}",
                   "a proper plant (degree of num <= degree of den over the parameter box)")
         return None
+    plant = UncertainPlant(num=num, den=den, parameters=tuple(params))
+    samples = np.array([[pt[p.name] for p in params] for pt in _box_samples(params)]) if params else np.zeros((1, 0))
+    try:
+        with np.errstate(all="ignore"):
+            cn, cd = plant.coefficients(samples)
+    except Exception as exc:  # noqa: BLE001 - numpy cannot hold some exact values (a huge integer): one line
+        r.problem("num", list(num), f"expressions that evaluate to floats over the parameter box ({type(exc).__name__})")
+        return None
+    if not (np.all(np.isfinite(cn)) and np.all(np.isfinite(cd))):
+        # Interval arithmetic proved them finite as reals; sympy's rearranged float evaluation overflowed.
+        r.problem("den", list(den), "coefficients that evaluate to finite floats over the whole parameter box")
+        return None
     if np.all(cn == 0.0):
         r.problem("num", list(num), "a numerator that is not identically zero")
         return None
-    return UncertainPlant(num=num, den=den, parameters=tuple(params))
+    return plant
 
 
 # ------------------------------------------------------------------ the specs
