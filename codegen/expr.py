@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import ast
 import math
+import operator
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -60,7 +61,8 @@ FUNCTIONS = ("sqrt", "exp", "log", "sin", "cos", "tan", "sinh", "cosh", "tanh", 
 #: Named constants: name -> float value (the exact value lies within one ulp of it).
 CONSTANTS = {"pi": math.pi, "e": math.e}
 
-_BINOPS = {ast.Add: "add", ast.Sub: "sub", ast.Mult: "mul", ast.Div: "div", ast.Pow: "pow"}
+_CHAINS = {ast.Add: ("sum", "+"), ast.Sub: ("sum", "-"), ast.Mult: ("prod", "*"), ast.Div: ("prod", "/")}
+_OPS = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
 _BINOP_TEXT = {ast.FloorDiv: "//", ast.Mod: "%", ast.MatMult: "@", ast.LShift: "<<", ast.RShift: ">>",
                ast.BitOr: "|", ast.BitXor: "^", ast.BitAnd: "&"}
 _UNARY_TEXT = {ast.Not: "not", ast.Invert: "~"}
@@ -79,8 +81,10 @@ class Node:
     """One node of a validated expression tree.
 
     ``kind`` is ``"num"`` (``value`` an int or float), ``"name"`` or ``"const"``
-    (``value`` the name), ``"add" "sub" "mul" "div" "pow"`` (two ``args``),
-    ``"neg" "pos"`` (one) or ``"call"`` (``value`` the function name, one arg).
+    (``value`` the name), ``"sum"`` or ``"prod"`` (a left-to-right chain: ``args``
+    the operands, ``value`` the operators ``"+" "-"`` or ``"*" "/"`` between
+    them), ``"pow"`` (base and exponent), ``"neg" "pos"`` (one arg) or ``"call"``
+    (``value`` the function name, one arg). Chains keep ``a + b + ... + z`` shallow.
     """
 
     kind: str
@@ -199,11 +203,20 @@ class _Converter:
                 raise ValueError(f"function `{node.id}` is not called (write `{node.id}(...)`)")
             raise ValueError(f"unknown name `{node.id}`; allowed: {self.allowed()}")
         if isinstance(node, ast.BinOp):
-            kind = _BINOPS.get(type(node.op))
-            if kind is None:
+            if isinstance(node.op, ast.Pow):
+                return Node("pow", (self.convert(node.left, d), self.convert(node.right, d)))
+            if type(node.op) not in _CHAINS:
                 op = _BINOP_TEXT.get(type(node.op), type(node.op).__name__)
                 raise ValueError(f"operator `{op}` is not allowed; operators: + - * / **")
-            return Node(kind, (self.convert(node.left, d), self.convert(node.right, d)))
+            # Walk the left spine of a + b - c ... (or a * b / c ...) iteratively: one level, not one per term.
+            kind = _CHAINS[type(node.op)][0]
+            right, ops = [], []
+            while isinstance(node, ast.BinOp) and _CHAINS.get(type(node.op), (None,))[0] == kind:
+                right.append(node.right)
+                ops.append(_CHAINS[type(node.op)][1])
+                node = node.left
+            args = [self.convert(node, d), *(self.convert(x, d) for x in reversed(right))]
+            return Node(kind, tuple(args), tuple(reversed(ops)))
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.USub):
                 return Node("neg", (self.convert(node.operand, d),))
@@ -310,11 +323,12 @@ class _Builder:
             if bits * max(abs(pv), 1.0) > MAX_RATIONAL_BITS:
                 raise ValueError(f"power `... ** {pv:g}` makes a number too large to represent exactly")
             e = base ** expo
-        elif n.kind in ("add", "sub", "mul", "div"):
-            (a, _), (b, _) = parts
-            if n.kind == "div" and b == 0:
-                raise ValueError("division by zero")
-            e = {"add": lambda: a + b, "sub": lambda: a - b, "mul": lambda: a * b, "div": lambda: a / b}[n.kind]()
+        elif n.kind in ("sum", "prod"):
+            e = parts[0][0]
+            for op, (b, _) in zip(n.value, parts[1:]):
+                if op == "/" and b == 0:
+                    raise ValueError("division by zero")
+                e = _OPS[op](e, b)
         elif n.kind == "neg":
             e = -parts[0][0]
         elif n.kind == "pos":
@@ -337,9 +351,11 @@ def _render(n: Node) -> str:
         text = ("-" if n.kind == "neg" else "+") + _render(n.args[0])
     elif n.kind == "call":
         text = f"{n.value}({_render(n.args[0])})"
+    elif n.kind == "pow":
+        text = f"({_render(n.args[0])}**{_render(n.args[1])})"
     else:
-        op = {"add": " + ", "sub": " - ", "mul": "*", "div": "/", "pow": "**"}[n.kind]
-        text = f"({_render(n.args[0])}{op}{_render(n.args[1])})"
+        sep = {"+": " + ", "-": " - ", "*": "*", "/": "/"}
+        text = "(" + _render(n.args[0]) + "".join(sep[o] + _render(a) for o, a in zip(n.value, n.args[1:])) + ")"
     return text if len(text) <= 40 else text[:37] + "..."
 
 
@@ -384,15 +400,20 @@ def _eval(n: Node, values) -> float:
         if math.isnan(x):
             return x
         return _FLOAT_FUNCS[n.value](x)
+    if k in ("sum", "prod"):
+        acc = _eval(n.args[0], values)
+        for op, x in zip(n.value, n.args[1:]):
+            b = _eval(x, values)
+            if op == "+":
+                acc = acc + b
+            elif op == "-":
+                acc = acc - b
+            elif op == "*":
+                acc = acc * b
+            else:
+                acc = acc / b
+        return acc
     a, b = _eval(n.args[0], values), _eval(n.args[1], values)
-    if k == "add":
-        return a + b
-    if k == "sub":
-        return a - b
-    if k == "mul":
-        return a * b
-    if k == "div":
-        return a / b
     if a < 0 and b != int(b):
         raise ValueError("negative base of a fractional power")
     r = a ** b
@@ -503,14 +524,15 @@ def _ipow_int(lo: float, hi: float, n: int):
         except OverflowError:
             return math.copysign(_INF, x) if abs(n) % 2 else _INF
 
+    # (value, the x it came from): only x == 0 gives an exact 0 (a nonzero x may underflow to 0).
     if abs(n) % 2 == 1 or lo >= 0:
-        a, b = p(lo), p(hi)
+        (a, xa), (b, xb) = (p(lo), lo), (p(hi), hi)
     elif hi <= 0:
-        a, b = p(hi), p(lo)
+        (a, xa), (b, xb) = (p(hi), hi), (p(lo), lo)
     else:
-        a, b = 0.0, max(p(lo), p(hi))
-    a = a if a == 0.0 else _dn(a, 4)
-    b = b if b == 0.0 else _up(b, 4)
+        (a, xa), (b, xb) = (0.0, 0.0), max((p(lo), lo), (p(hi), hi))
+    a = a if xa == 0.0 else _dn(a, 4)
+    b = b if xb == 0.0 else _up(b, 4)
     if abs(n) % 2 == 0:
         a = max(a, 0.0)
     if n > 0:
@@ -518,6 +540,18 @@ def _ipow_int(lo: float, hi: float, n: int):
     if a <= 0.0 <= b:
         return _FULL
     return _fin(*_idiv((1.0, 1.0, True), (a, b, True))[:2])
+
+
+def _ibin(op: str, x, y):
+    (al, ah, _), (bl, bh, _) = x, y
+    if op == "+":
+        return _fin(_add(al, bl)[0], _add(ah, bh)[1])
+    if op == "-":
+        return _fin(_add(al, -bh)[0], _add(ah, -bl)[1])
+    if op == "*":
+        cands = [_mul(a, b) for a in (al, ah) for b in (bl, bh)]
+        return _fin(min(c[0] for c in cands), max(c[1] for c in cands))
+    return _idiv(x, y)
 
 
 def _idiv(x, y):
@@ -554,16 +588,14 @@ def _interval(n: Node, box: Mapping[str, tuple[float, float]]):
         return args[0]
     if k == "call":
         return _call_interval(n.value, *args[0][:2])
+    if k in ("sum", "prod"):
+        acc = args[0]
+        for op, b in zip(n.value, args[1:]):
+            acc = _ibin(op, acc, b)
+            if not (math.isfinite(acc[0]) and math.isfinite(acc[1])):
+                return _FULL
+        return acc
     (al, ah, _), (bl, bh, _) = args
-    if k == "add":
-        return _fin(_add(al, bl)[0], _add(ah, bh)[1])
-    if k == "sub":
-        return _fin(_add(al, -bh)[0], _add(ah, -bl)[1])
-    if k == "mul":
-        cands = [_mul(a, b) for a in (al, ah) for b in (bl, bh)]
-        return _fin(min(c[0] for c in cands), max(c[1] for c in cands))
-    if k == "div":
-        return _idiv((al, ah, True), (bl, bh, True))
     # pow: the exponent is a constant (the parser ensures it)
     if bl == bh and float(bl).is_integer():  # a point interval: the exponent is exactly this integer
         return _ipow_int(al, ah, int(bl))
