@@ -44,9 +44,9 @@ from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["FUNCTIONS", "CONSTANTS", "Expression", "BoxCheck", "parse", "evaluate", "interval_bounds",
-           "check_over_box", "MAX_CHARS", "MAX_NODES", "MAX_DEPTH", "MAX_EXPONENT", "MAX_LITERAL",
-           "MAX_CONSTANT", "MAX_RATIONAL_BITS"]
+__all__ = ["CONSTANTS", "FUNCTIONS", "MAX_CHARS", "MAX_CONSTANT", "MAX_DEPTH", "MAX_EXPONENT", "MAX_LITERAL",
+           "MAX_NODES", "MAX_RATIONAL_BITS", "BoxCheck", "Expression", "check_over_box", "evaluate",
+           "interval_bounds", "parse"]
 
 MAX_CHARS = 2000
 MAX_NODES = 400
@@ -88,7 +88,7 @@ class Node:
     """
 
     kind: str
-    args: tuple["Node", ...] = ()
+    args: tuple[Node, ...] = ()
     value: object = None
 
     def names(self) -> frozenset[str]:
@@ -118,6 +118,11 @@ class Expression:
     tree: Node
     sympy: object = field(compare=False)
     names: frozenset[str] = frozenset()
+
+    @property
+    def size(self) -> int:
+        """Number of tree nodes (the cost of one interval or float evaluation)."""
+        return sum(1 for _ in _iter_nodes(self.tree))
 
 
 # ------------------------------------------------------------------ parsing

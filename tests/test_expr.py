@@ -21,8 +21,16 @@ import sympy
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from codegen.expr import (FUNCTIONS, MAX_CHARS, MAX_DEPTH, MAX_EXPONENT, check_over_box, evaluate, interval_bounds,
-                          parse)
+from codegen.expr import (
+    FUNCTIONS,
+    MAX_CHARS,
+    MAX_DEPTH,
+    MAX_EXPONENT,
+    check_over_box,
+    evaluate,
+    interval_bounds,
+    parse,
+)
 from codegen.uncertain import parse_expression
 
 NAMES = {"K", "Tm", "Te"}
@@ -48,7 +56,7 @@ def test_payload_through_the_cli_runs_nothing(tmp_path, payload):
     design = tmp_path / "hostile.toml"
     design.write_text(_example_with(payload))
     proc = subprocess.run([sys.executable, "-m", "codegen", "design", "--design", str(design)], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, lines
@@ -353,7 +361,7 @@ def boxes(draw):
     out = {}
     for n in BOX_NAMES:
         lo = draw(coords)
-        hi = draw(st.one_of(st.just(lo), coords.filter(lambda v: v >= lo)))
+        hi = draw(st.one_of(st.just(lo), coords.filter(lambda v, lo=lo: v >= lo)))
         out[n] = (lo, max(lo, hi))
     return out
 

@@ -52,19 +52,20 @@ import re
 
 import numpy as np
 
+from codegen import expr as expressions
 from codegen.design.reader import Reader
 from codegen.design.tfspec import read_tf
+from codegen.expr import Expression, check_over_box, interval_bounds
 from codegen.lti import TF
 from codegen.qft.problem import (SPEC_KINDS, CheckOptions, Limit, PrefilterOptions, QftProblem, Spec, Structure,
                                  SynthesisOptions)
-from codegen import expr as expressions
-from codegen.expr import Expression, check_over_box, interval_bounds
 from codegen.uncertain import Parameter, UncertainPlant
 
 __all__ = ["parse_qft", "QftProblem"]
 
 _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 _FREE_ITEMS = ("real", "complex")
+_BOX_BUDGET = 1_000_000  # interval node visits spent proving the [qft.plant] coefficients over the box
 
 
 def _is_num(v) -> bool:
@@ -151,11 +152,20 @@ def _check_coefficients_over_box(r: Reader, params: list[Parameter], coeffs: dic
     strict sign there, each proved by interval arithmetic with bisection (codegen.expr.check_over_box)."""
     box = {p.name: (p.min, p.max) for p in params}
     samples = _box_samples(params)
+    # One budget of interval node visits for the whole plant (about a second), however many coefficients.
+    budget = [_BOX_BUDGET]
+
+    def boxes_for(e) -> int:
+        size = max(1, e.size)
+        n = max(8, min(2048, 100_000 // size, budget[0] // size))
+        budget[0] = max(0, budget[0] - n * size)
+        return n
+
     for key, items in coeffs.items():
         for i, (text, e) in enumerate(items):
             sub = {k: v for k, v in box.items() if k in e.names}
             pts = [{k: v for k, v in pt.items() if k in e.names} for pt in samples]
-            res = check_over_box(e, sub, require="finite", samples=pts)
+            res = check_over_box(e, sub, require="finite", samples=pts, max_boxes=boxes_for(e))
             if not res.proved:
                 why = (f"not finite at {_point_text(res.witness)}" if res.witness is not None else
                        f"interval arithmetic could not prove it finite on {_box_text(res.undecided)}")
@@ -164,7 +174,7 @@ def _check_coefficients_over_box(r: Reader, params: list[Parameter], coeffs: dic
     text, e = coeffs["den"][0]
     sub = {k: v for k, v in box.items() if k in e.names}
     pts = [{k: v for k, v in pt.items() if k in e.names} for pt in samples]
-    res = check_over_box(e, sub, require="sign", samples=pts)
+    res = check_over_box(e, sub, require="sign", samples=pts, max_boxes=max(boxes_for(e), 2048 // max(1, e.size)))
     if res.proved:
         return True
     if res.witness is None:

@@ -168,3 +168,58 @@ def test_misspelt_key_in_a_parameter_table():
     text = doc().replace(b"a = { min = 1.0", b"a = { mim = 0.5, min = 1.0")
     line = error_line(text)
     assert line.startswith("qft.plant.parameters.a.mim:") and "unknown key" in line
+
+
+# ------------------------------------------- the box: proved, not sampled
+def test_leading_coefficient_sign_change_between_grid_points_is_refused():
+    # Positive at a = 1, 2, 3 (the 3-point grid and the nominal point) but negative on (1.2, 1.4).
+    line = error_line(doc(den='["(a - 1.2)*(a - 1.4)", 1, 0]'))
+    assert line.startswith("qft.plant.den[0]: got '(a - 1.2)*(a - 1.4)', expected a leading denominator "
+                           "coefficient that keeps its sign over the parameter box"), line
+    value = float(line.split(" but ")[1].split(" at ")[0])
+    where = float(line.split("a = ")[1].rstrip(")"))
+    assert value < 0 and 1.2 < where < 1.4
+
+
+def test_leading_coefficient_vanishing_inside_the_box_is_refused():
+    line = error_line(doc(den='["(a - 2)**2", 1, 0]'))
+    assert line.startswith("qft.plant.den[0]:") and "vanishes at a = 2" in line
+
+
+def test_leading_coefficient_sign_unprovable_is_refused_naming_the_sub_box():
+    # (a - 1.5)**2 >= 0 touches zero at a = 1.5, which bisection of [1, 3] samples exactly: vanishes.
+    line = error_line(doc(den='["(a - 1.5)**2 + 0*k", 1, 0]'))
+    assert line.startswith("qft.plant.den[0]:") and "vanishes at" in line
+    # touching zero at a point bisection never samples: refused as not provable, with the sub-box
+    line = error_line(doc(den='["(a - 1.3)**2", 1, 0]'))
+    assert line.startswith("qft.plant.den[0]:") and ("could not prove its sign on a in [" in line
+                                                     or "vanishes at a = 1.3" in line), line
+
+
+@pytest.mark.parametrize("den0", ["1 + a**2", "k*a", "a - 0.5", "-a", "exp(-a)", "sqrt(a) + sin(k)"])
+def test_sign_definite_leading_coefficients_are_accepted(den0):
+    d = load_design_text(doc(den=f'["{den0}", "a", 0]'), "<test>")
+    assert d.qft.plant.den[0] == den0
+
+
+@pytest.mark.parametrize("num0,where", [("k/(a - 1.5)", "a = 1.5"), ("log(a - 2)", "a = 2"),
+                                        ("sqrt(2 - a)", "a = 3")])
+def test_coefficient_not_finite_somewhere_in_the_box_is_refused(num0, where):
+    line = error_line(doc(num=f'["{num0}"]'))
+    assert line.startswith(f"qft.plant.num[0]: got '{num0}', expected a coefficient that is finite over the "
+                           "parameter box (not finite at"), line
+    assert where in line
+
+
+def test_numerator_term_zero_only_at_grid_points_is_kept():
+    # (k - 1)(k - 2)(k - 3) is zero at every grid point of k in [1, 3] but not identically zero.
+    d = load_design_text(doc(num='["(k - 1)*(k - 2)*(k - 3)", "k"]'), "<test>")
+    assert d.qft.plant.num == ("(k - 1)*(k - 2)*(k - 3)", "k")
+
+
+@pytest.mark.parametrize("payload,words", [("(lambda: 1)()", "lambda"), ("k.__class__", "attribute access"),
+                                           ("9**9**9**9", "too large")])
+def test_hostile_expression_is_one_line_naming_the_field(payload, words):
+    line = error_line(doc(num=f'["{payload}"]'))
+    assert line.startswith(f"qft.plant.num[0]: got '{payload}', expected an expression of the parameters "
+                           "['a', 'k'] (") and words in line
