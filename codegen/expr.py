@@ -164,7 +164,10 @@ def parse(text: str, names) -> Expression:
     if count > MAX_NODES:
         raise ValueError(f"has {count} syntax nodes (at most {MAX_NODES})")
     tree = _Converter(text, names).convert(body, 0)
-    expr = _Builder(tree).build()
+    try:
+        expr = _Builder(tree).build()
+    except (ArithmeticError, RecursionError, MemoryError, TypeError) as exc:  # sympy on a valid but odd tree
+        raise ValueError(f"could not be built ({type(exc).__name__})") from None
     import sympy
 
     # sympy's own simplification can still reach a pole, e.g. log(0*k) -> zoo.
