@@ -26,9 +26,10 @@ Bounded time and memory for any text (limits generous for plant models):
   hostile text, RecursionError and MemoryError included, becomes ``ValueError``);
 - an exponent must be a constant (no names) of magnitude <= :data:`MAX_EXPONENT`;
 - every constant sub-expression must evaluate to a finite float of magnitude
-  <= :data:`MAX_CONSTANT`, and the exact rationals sympy keeps may not grow beyond
-  :data:`MAX_RATIONAL_BITS` bits (so ``9**9**9**9`` or ``((x*10**99)**64)**64`` is
-  refused at once instead of being computed).
+  <= :data:`MAX_CONSTANT`, and no exact rational sympy keeps may have a numerator or
+  denominator of more than :data:`MAX_RATIONAL_BITS` bits, checked before each power
+  and after each operation (so ``9**9**9**9`` or ``((x*7**64)**64)**64`` is refused
+  at once instead of being computed).
 
 :func:`interval_bounds` bounds an expression over a box of its names by interval
 arithmetic rounded outward, and :func:`check_over_box` proves (with bisection of
@@ -54,7 +55,7 @@ MAX_DEPTH = 64
 MAX_EXPONENT = 64
 MAX_LITERAL = 1e100
 MAX_CONSTANT = 1e300
-MAX_RATIONAL_BITS = 4096
+MAX_RATIONAL_BITS = 1100
 
 #: The callable names, each taking one argument (``log`` is the natural logarithm).
 FUNCTIONS = ("sqrt", "exp", "log", "sin", "cos", "tan", "sinh", "cosh", "tanh", "atan", "abs")
@@ -306,6 +307,15 @@ class _Builder:
         expr, _ = self.node(self.tree)
         return expr
 
+    def bits(self, e) -> int:
+        """Size of the largest exact rational in ``e`` (numerator or denominator), in bits."""
+        return max((max(abs(r.p).bit_length(), abs(r.q).bit_length()) for r in e.atoms(self.sp.Rational)), default=0)
+
+    def check_bits(self, e) -> None:
+        # Exact rationals beyond a float's range only cost time (sympy factors them in sqrt, for one).
+        if self.bits(e) > MAX_RATIONAL_BITS:
+            raise ValueError(f"makes an exact number of more than {MAX_RATIONAL_BITS} bits")
+
     def node(self, n: Node):
         """(sympy expression, float value if ``n`` is a constant else None)."""
         sp = self.sp
@@ -326,9 +336,7 @@ class _Builder:
             if abs(pv) > MAX_EXPONENT:
                 raise ValueError(f"exponent {pv:g} of `**` is too large (magnitude <= {MAX_EXPONENT})")
             # sympy distributes integer powers over products: bound the exact rationals it would make.
-            bits = max((max(abs(r.p).bit_length(), abs(r.q).bit_length()) for r in base.atoms(sp.Rational)),
-                       default=0)
-            if bits * max(abs(pv), 1.0) > MAX_RATIONAL_BITS:
+            if self.bits(base) * max(abs(pv), 1.0) > MAX_RATIONAL_BITS:
                 raise ValueError(f"power `... ** {pv:g}` makes a number too large to represent exactly")
             e = base ** expo
         elif n.kind in ("sum", "prod"):
@@ -337,12 +345,14 @@ class _Builder:
                 if op == "/" and b == 0:
                     raise ValueError("division by zero")
                 e = _OPS[op](e, b)
+                self.check_bits(e)
         elif n.kind == "neg":
             e = -parts[0][0]
         elif n.kind == "pos":
             e = parts[0][0]
         else:
             e = self.funcs[n.value](parts[0][0])
+        self.check_bits(e)
         if not const:
             return e, None
         value = evaluate(n, {})

@@ -111,6 +111,7 @@ REJECTED = [
     ("((K*7**64)**64)**64", "too large to represent exactly"),
     ("(((1/3)**60)**60)**60", "too large to represent exactly"),
     ("1e99**64", "constant"),
+    ("sqrt(K*" + "*".join(["9" * 99] * 18) + ")", "exact number of more than"),  # sympy would factor it
     ("exp(exp(exp(100.0)))", "constant"),
     ("1" + "0" * 5000, "characters long"),
     ("1" + "0" * 150, "out of range"),
