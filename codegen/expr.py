@@ -17,7 +17,8 @@ Anything else (attribute access, subscripts, lambdas, comprehensions, keyword
 arguments, strings, comparisons, boolean operators, other callables, unknown
 names, non-ASCII text) raises ``ValueError`` naming the construct. The sympy
 expression is then built node by node from that tree, with sympy's operators on
-sympy atoms: no ``parse_expr``, no ``sympify`` of text, no ``eval``/``exec``.
+sympy atoms and sympy's automatic evaluation off (the expression stays as written):
+no ``parse_expr``, no ``sympify`` of text, no ``eval``/``exec``.
 
 Bounded time and memory for any text (limits generous for plant models):
 
@@ -26,10 +27,9 @@ Bounded time and memory for any text (limits generous for plant models):
   hostile text, RecursionError and MemoryError included, becomes ``ValueError``);
 - an exponent must be a constant (no names) of magnitude <= :data:`MAX_EXPONENT`;
 - every constant sub-expression must evaluate to a finite float of magnitude
-  <= :data:`MAX_CONSTANT`, and no exact rational sympy keeps may have a numerator or
-  denominator of more than :data:`MAX_RATIONAL_BITS` bits, checked before each power
-  and after each operation (so ``9**9**9**9`` or ``((x*7**64)**64)**64`` is refused
-  at once instead of being computed).
+  <= :data:`MAX_CONSTANT` (so ``9**9**9**9`` is refused at once instead of being
+  computed, and no integer arithmetic of the compiled expression can grow);
+- sympy builds the expression unevaluated, so none of its simplification runs.
 
 :func:`interval_bounds` bounds an expression over a box of its names by interval
 arithmetic rounded outward, and :func:`check_over_box` proves (with bisection of
@@ -46,7 +46,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 __all__ = ["CONSTANTS", "FUNCTIONS", "MAX_CHARS", "MAX_CONSTANT", "MAX_DEPTH", "MAX_EXPONENT", "MAX_LITERAL",
-           "MAX_NODES", "MAX_RATIONAL_BITS", "BoxCheck", "Expression", "check_over_box", "evaluate",
+           "MAX_NODES", "BoxCheck", "Expression", "check_over_box", "evaluate",
            "interval_bounds", "parse"]
 
 MAX_CHARS = 2000
@@ -55,7 +55,6 @@ MAX_DEPTH = 64
 MAX_EXPONENT = 64
 MAX_LITERAL = 1e100
 MAX_CONSTANT = 1e300
-MAX_RATIONAL_BITS = 1100
 
 #: The callable names, each taking one argument (``log`` is the natural logarithm).
 FUNCTIONS = ("sqrt", "exp", "log", "sin", "cos", "tan", "sinh", "cosh", "tanh", "atan", "abs")
@@ -165,11 +164,15 @@ def parse(text: str, names) -> Expression:
     if count > MAX_NODES:
         raise ValueError(f"has {count} syntax nodes (at most {MAX_NODES})")
     tree = _Converter(text, names).convert(body, 0)
+    import sympy
+
     try:
-        expr = _Builder(tree).build()
+        # Unevaluated: sympy's automatic simplification has slow paths (seconds, or no end, for a 100-character
+        # mix of floats, radicals and logarithms), and the expression stays the one interval arithmetic bounds.
+        with sympy.evaluate(False):
+            expr = _Builder(tree).build()
     except (ArithmeticError, RecursionError, MemoryError, TypeError) as exc:  # sympy on a valid but odd tree
         raise ValueError(f"could not be built ({type(exc).__name__})") from None
-    import sympy
 
     # sympy's own simplification can still reach a pole, e.g. log(0*k) -> zoo.
     if expr.has(sympy.zoo, sympy.oo, sympy.nan, sympy.I):
@@ -307,15 +310,6 @@ class _Builder:
         expr, _ = self.node(self.tree)
         return expr
 
-    def bits(self, e) -> int:
-        """Size of the largest exact rational in ``e`` (numerator or denominator), in bits."""
-        return max((max(abs(r.p).bit_length(), abs(r.q).bit_length()) for r in e.atoms(self.sp.Rational)), default=0)
-
-    def check_bits(self, e) -> None:
-        # Exact rationals beyond a float's range only cost time (sympy factors them in sqrt, for one).
-        if self.bits(e) > MAX_RATIONAL_BITS:
-            raise ValueError(f"makes an exact number of more than {MAX_RATIONAL_BITS} bits")
-
     def node(self, n: Node):
         """(sympy expression, float value if ``n`` is a constant else None)."""
         sp = self.sp
@@ -335,9 +329,6 @@ class _Builder:
                                  "expected a constant exponent")
             if abs(pv) > MAX_EXPONENT:
                 raise ValueError(f"exponent {pv:g} of `**` is too large (magnitude <= {MAX_EXPONENT})")
-            # sympy distributes integer powers over products: bound the exact rationals it would make.
-            if self.bits(base) * max(abs(pv), 1.0) > MAX_RATIONAL_BITS:
-                raise ValueError(f"power `... ** {pv:g}` makes a number too large to represent exactly")
             e = base ** expo
         elif n.kind in ("sum", "prod"):
             e = parts[0][0]
@@ -345,14 +336,12 @@ class _Builder:
                 if op == "/" and b == 0:
                     raise ValueError("division by zero")
                 e = _OPS[op](e, b)
-                self.check_bits(e)
         elif n.kind == "neg":
             e = -parts[0][0]
         elif n.kind == "pos":
             e = parts[0][0]
         else:
             e = self.funcs[n.value](parts[0][0])
-        self.check_bits(e)
         if not const:
             return e, None
         value = evaluate(n, {})

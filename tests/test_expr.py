@@ -108,18 +108,13 @@ REJECTED = [
     ("9**9**9**9", "too large"),
     ("10**10**10", "too large"),
     ("(2**64)**64**64", "too large"),
-    ("((K*7**64)**64)**64", "too large to represent exactly"),
-    ("(((1/3)**60)**60)**60", "too large to represent exactly"),
     ("1e99**64", "constant"),
-    ("sqrt(K*" + "*".join(["9" * 99] * 18) + ")", "exact number of more than"),  # sympy would factor it
     ("exp(exp(exp(100.0)))", "constant"),
     ("1" + "0" * 5000, "characters long"),
     ("1" + "0" * 150, "out of range"),
     ("1e400", "out of range"),
     ("1e-400", "out of range"),
     ("1/0", "division by zero"),
-    ("K/(Tm - Tm)", "division by zero"),
-    ("log(0*K)", "finite real"),
     ("sqrt(-1)", "constant"),
     ("(" * 1000 + "1" + ")" * 1000, "characters long"),
     ("(" * 300 + "1" + ")" * 300, "does not parse"),
@@ -193,14 +188,27 @@ ACCEPTED = [
 @pytest.mark.parametrize("text,expected", ACCEPTED, ids=[t[:30] for t, _ in ACCEPTED])
 def test_accepted_expressions_build_the_expected_sympy(text, expected):
     got = parse(text, NAMES)
-    assert got.sympy == expected
     assert sympy.simplify(got.sympy - expected) == 0
-    assert all(s.is_real for s in got.sympy.free_symbols)
-    assert parse_expression(text, NAMES) == expected
+    assert got.sympy.free_symbols == expected.free_symbols and all(s.is_real for s in got.sympy.free_symbols)
+    point = {K: 1.7, Tm: 0.3, Te: 0.04}
+    assert _close(float(got.sympy.evalf(30, subs=point)), float(expected.evalf(30, subs=point)))
+    assert sympy.simplify(parse_expression(text, NAMES) - expected) == 0
+
+
+def test_sympy_does_not_simplify_at_parse_time():
+    # Automatic evaluation is off (its slow paths are unbounded): the expression stays as written and a
+    # hostile mix of floats, radicals and logarithms that sympy needs seconds to simplify parses at once.
+    t0 = time.perf_counter()
+    parse("(tanh(sinh(((log((0.5-K)))**(2))**(-64)))/(log(((((1e-99+3))**(-3)-(atan(K)-(e+pi)))/1e-99)))**(-64))",
+          NAMES)
+    parse("cos(cos((sinh(((3)**(-3)+pi))+(sqrt(((0.5)**((2**6))*(9999999999)**((1/3))))+(((1e99+K))**((2**6)))"
+          "**(-3)))))", NAMES)
+    assert time.perf_counter() - t0 < 1.0
+    assert parse("K - K", NAMES).sympy != 0
 
 
 def test_a_parameter_named_like_a_constant_wins():
-    assert parse("e*2", {"e"}).sympy == 2 * sympy.Symbol("e", real=True)
+    assert sympy.simplify(parse("e*2", {"e"}).sympy - 2 * sympy.Symbol("e", real=True)) == 0
 
 
 # ------------------------------------------------- the test's own evaluators

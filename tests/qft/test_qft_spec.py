@@ -203,7 +203,8 @@ def test_sign_definite_leading_coefficients_are_accepted(den0):
 
 
 @pytest.mark.parametrize("num0,where", [("k/(a - 1.5)", "a = 1.5"), ("log(a - 2)", "a = 2"),
-                                        ("sqrt(2 - a)", "a = 3")])
+                                        ("sqrt(2 - a)", "a = 3"), ("k/(a - a)", "a = 2"), ("log(0*k)", "k = 2"),
+                                        ("((k*7**64)**64)**64", "k = 2")])
 def test_coefficient_not_finite_somewhere_in_the_box_is_refused(num0, where):
     line = error_line(doc(num=f'["{num0}"]'))
     assert line.startswith(f"qft.plant.num[0]: got '{num0}', expected a coefficient that is finite over the "
