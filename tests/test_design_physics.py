@@ -221,13 +221,14 @@ def test_warnings_stay_off_the_terminal_of_a_command(tmp_path):
 
 
 def test_a_template_plant_with_infinite_coefficients_is_one_line():
-    # The parser checks the coefficients on a 3-point grid (K = 8, 10, 12); the 5-point template hits K = 9.
+    # A 3-point grid (K = 8, 10, 12) misses the pole of K/(K-9); the 5-point template hits K = 9. The
+    # interval proof over the whole box finds it first, naming the coefficient and the point.
     text = _sub(_sub(_sub(_text("qft_example"), 'num = ["K"]', 'num = ["K/(K-9)"]'),
                      "template_points = 3 ", "template_points = 5 "), "[qft]\n", "[qft]\nphase_step_deg = 2.0\n")
     with pytest.raises(DesignError) as info:
         load_design_text(text.encode(), "x.toml")
-    assert info.value.lines() == ["qft.plant: got {'template_points': 5}, expected coefficients that are finite on "
-                                  "every plant of the template grid (LinAlgError)"]
+    assert info.value.lines() == ["qft.plant.num[0]: got 'K/(K-9)', expected a coefficient that is finite over the "
+                                  "parameter box (not finite at K = 9)"]
 
 
 def test_a_plant_too_stiff_for_the_rk4_step_is_refused():

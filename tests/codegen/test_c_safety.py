@@ -329,9 +329,17 @@ def test_runtime_uses_only_its_prefix(tmp_path):
 
 
 # ------------------------------------------------------------------ integers
+def _short_runs(text: str) -> str:
+    # The simulation default (30 s) is beyond the step budget at a 10 us control period.
+    return re.sub(r"^duration_s = 30\.0", "duration_s = 1.0", text, count=1, flags=re.M)
+
+
 def _decimation_text(builtin_text: str) -> str:
-    text = re.sub(r"^control_period_s = 0\.001 ", "control_period_s = 1e-6 ", builtin_text, count=1, flags=re.M)
-    return re.sub(r"^period_s = 0\.001 ", "period_s = 0.1 ", text, count=1, flags=re.M)
+    # 1 s of shaper period over a 10 us control period: 100000 control periods per shaper tick (the
+    # exact grid cannot place the 11.7 rad/s stage on a 1 s grid; the nearest one can).
+    text = re.sub(r"^control_period_s = 0\.001 ", "control_period_s = 1e-5 ", builtin_text, count=1, flags=re.M)
+    text = re.sub(r'^grid_method = "exact"', 'grid_method = "nearest"', text, count=1, flags=re.M)
+    return _short_runs(re.sub(r"^period_s = 0\.001 ", "period_s = 1.0 ", text, count=1, flags=re.M))
 
 
 @pytest.mark.parametrize("target", ["float32", "q31"])
@@ -342,8 +350,8 @@ def test_shaper_decimation_beyond_uint16_is_one_line(builtin_text, target):
         generate(d, target)
     lines = exc.value.lines()
     assert len(lines) == 1 and "\n" not in lines[0]
-    assert lines[0].startswith("shaper.period_s: got 0.1, expected at most 65535 control periods of "
-                               "sampling.control_period_s = 1e-06 s")
+    assert lines[0].startswith("shaper.period_s: got 1, expected at most 65535 control periods of "
+                               "sampling.control_period_s = 1e-05 s")
 
 
 def test_shaper_decimation_beyond_uint16_writes_nothing(tmp_path, builtin_text, capsys):
@@ -353,14 +361,14 @@ def test_shaper_decimation_beyond_uint16_writes_nothing(tmp_path, builtin_text, 
     assert main(["build", "--target", "float32", "--design", str(path), "--out", str(out)]) == 2
     assert not out.exists()
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "shaper.period_s: got 0.1" in err[0]
+    assert len(err) == 1 and "shaper.period_s: got 1," in err[0]
 
 
 def test_shaper_delay_lines_beyond_uint16_name_max_buffer_samples(builtin_text):
     text = re.sub(r"^control_period_s = 0\.001 ", "control_period_s = 1e-5 ", builtin_text, count=1, flags=re.M)
     text = re.sub(r"^period_s = 0\.001 ", "period_s = 1e-5 ", text, count=1, flags=re.M)
     text = re.sub(r"^max_buffer_samples = 4096", "max_buffer_samples = 1048576", text, count=1, flags=re.M)
-    d = load_design_text(text.encode(), "d.toml")
+    d = load_design_text(_short_runs(text).encode(), "d.toml")
     with pytest.raises(BuildError) as exc:
         generate(d, "float64")
     assert str(exc.value).startswith("shaper.max_buffer_samples: got 1048576, expected at most 65535")
