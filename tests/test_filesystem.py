@@ -321,6 +321,50 @@ def test_build_refuses_an_edited_file_and_force_overwrites_only_its_own(tmp_path
     assert status == 2 and "got thesis.tex, expected" in _one_line(err)  # still not codegen's
 
 
+@pytest.mark.parametrize("force", [False, True])
+def test_a_planted_link_and_manifest_never_reach_outside_the_folder(tmp_path, capsys, force):
+    """A committed generated folder is someone else's text: a symbolic link in it, listed in its manifest,
+    must not let a rebuild (even with --force) remove or write files outside it."""
+    import hashlib
+
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    assert main(["build", "--target", "float32", "--out", str(out)]) == 0
+    capsys.readouterr()
+    target = out / "pendulum" / "float32"
+    victim.mkdir()
+    (victim / "thesis.tex").write_text("thesis")
+    (target / "link").symlink_to(victim)
+    digest = hashlib.sha256(b"thesis").hexdigest()
+    with open(target / MANIFEST, "a") as fh:
+        fh.write(f"{digest}  link/thesis.tex\n")
+    status, _, err = _cli(capsys, "build", "--target", "float32", "--out", str(out), *(["--force"] if force else []))
+    assert status == 2
+    assert _one_line(err).startswith(f"codegen build: {target}/link: got a symbolic link or a file, expected")
+    assert (victim / "thesis.tex").read_text() == "thesis"
+
+
+def test_a_planted_incoming_folder_never_reaches_outside_the_folder(tmp_path, capsys):
+    """The leftovers of a killed write are rolled forward on the next run: a planted one must not write
+    into (or remove from) a folder a link points at."""
+    import hashlib
+
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    assert main(["build", "--target", "float32", "--out", str(out)]) == 0
+    capsys.readouterr()
+    target = out / "pendulum" / "float32"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("keep")
+    incoming = target / ".codegen-incoming"
+    (incoming / "link").mkdir(parents=True)
+    (incoming / "link" / "pwned.txt").write_text("pwned")
+    (target / "link").symlink_to(victim)
+    digest = hashlib.sha256(b"pwned").hexdigest()
+    (incoming / MANIFEST).write_text(f"{digest}  link/pwned.txt\n")
+    status, _, err = _cli(capsys, "build", "--target", "float32", "--out", str(out), "--force")
+    assert status == 2 and "link: got a symbolic link or a file" in _one_line(err)
+    assert sorted(p.name for p in victim.iterdir()) == ["keep.txt"]
+
+
 def test_build_refuses_a_folder_without_a_manifest(tmp_path, capsys):
     target = tmp_path / "pendulum" / "float32"
     target.mkdir(parents=True)

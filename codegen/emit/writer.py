@@ -209,6 +209,36 @@ def _holds_exactly(folder: Path, files: dict[str, bytes]) -> bool:
     return seen == len(files)
 
 
+def _through_link(base: Path, rel: str) -> str | None:
+    """The first entry on the way from ``base`` to ``rel``'s folder that is a symbolic link or not a folder.
+
+    Codegen never writes, moves or removes through such an entry: a link planted
+    in a generated folder (or named by a planted manifest) would otherwise let a
+    write or a clean-up reach files outside it. Entries that do not exist yet
+    are fine (they are created as real folders).
+    """
+    cur = base
+    parts = rel.split("/")[:-1]
+    for i, part in enumerate(parts):
+        cur = cur / part
+        try:
+            st = os.lstat(cur)
+        except FileNotFoundError:
+            return None
+        if not stat.S_ISDIR(st.st_mode):
+            return "/".join(parts[: i + 1])
+    return None
+
+
+def _refuse_links(folder: Path, shown: str, rels, option: str | None) -> None:
+    for rel in sorted(rels):
+        bad = _through_link(folder, rel)
+        if bad is not None:
+            raise _refuse(f"{shown}/{bad}", "a symbolic link or a file",
+                          "a real folder (codegen never writes or removes through a symbolic link, "
+                          "not even with --force)", option)
+
+
 def check_destination(folder: Path, *, force: bool = False, option: str | None = None) -> None:
     """Raise :class:`BuildError` unless ``folder`` can receive a write by codegen; nothing is written.
 
@@ -239,6 +269,13 @@ def check_destination(folder: Path, *, force: bool = False, option: str | None =
             code = errno.EROFS if os.statvfs(probe).f_flag & os.ST_RDONLY else errno.EACCES
             raise _refuse(shown, OSError(code, os.strerror(code)), f"a path in a writable folder ({probe} is not "
                                                                    f"writable)", option)
+        if probe == folder:
+            # Every path a manifest of the folder names (its own, or a killed write's) is one the
+            # next write may replace or remove: none may pass through a link, --force or not.
+            for manifest in (folder / MANIFEST, folder / INCOMING / MANIFEST):
+                _refuse_links(folder, shown, _parse_manifest(manifest) or {}, option)
+            if os.path.islink(folder / INCOMING):
+                raise _refuse(f"{shown}/{INCOMING}", "a symbolic link", "a folder of codegen's", option)
         if probe == folder and not force:
             foreign = foreign_files(folder)
             if foreign:
@@ -343,6 +380,8 @@ def _roll_forward(folder: Path) -> None:
         return
     for rel in sorted(new):
         src = incoming / rel
+        if _through_link(incoming, rel) is not None or _through_link(folder, rel) is not None:
+            continue  # refused up front by check_destination; never followed here
         if os.path.lexists(src):
             (folder / rel).parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, folder / rel)
@@ -350,6 +389,8 @@ def _roll_forward(folder: Path) -> None:
     old = _parse_manifest(folder / MANIFEST) or {}
     for rel in sorted(set(old) - set(new)):
         p = folder / rel
+        if _through_link(folder, rel) is not None:
+            continue
         if os.path.isfile(p) and not os.path.islink(p) and _sha256(p) == old[rel]:
             os.unlink(p)
             _step("remove-file")
@@ -411,6 +452,8 @@ def write_tree(folder: Path, files: dict[str, bytes], *, force: bool = False, op
     full = with_manifest(files)
     check_destination(folder, force=force, option=option)
     folder = Path(os.path.abspath(folder))
+    if folder.is_dir():
+        _refuse_links(folder, shown, files, option)
     created = []
     tmp = None
     try:
