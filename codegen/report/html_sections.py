@@ -122,6 +122,10 @@ def shaper_html(m: dict) -> str:
                  f"{r['discrete_cascade']:.2e}"] for r in s["residual_vibration"]]
     disc_rows = []
     for r in s["discretization"]:
+        if "error" in r:
+            # A method that cannot realize the grid: its row says why (see codegen.shaper.report).
+            disc_rows.append([f"{r['period_s']:g}", r["method"], "-", "-", "-", f"not realizable: {r['error']}"])
+            continue
         worst = max(v["discrete"] for v in r["residual_vibration"])
         disc_rows.append([f"{r['period_s']:g}", r["method"], r["taps_sparse"], r["taps_cascade"], r["span_samples"],
                           f"{worst:.2e}"])

@@ -174,12 +174,20 @@ class ShaperDesign:
         """Each grid method at each period (s): tap counts and V (-) at every design mode.
 
         Rows: ``{period_s, method, taps_sparse, taps_cascade, span_samples,
-        residual_vibration: [{wn, zeta, discrete, discrete_cascade}]}``.
+        residual_vibration: [{wn, zeta, discrete, discrete_cascade}]}``, or
+        ``{period_s, method, error}`` for a method that cannot realize the grid
+        (``exact`` finds no positive taps on a coarse grid): the table compares
+        every method, the design's own among them, so one that fails is a row
+        that says why rather than an exception that hides the others.
         """
         rows = []
         for period in (periods_s or [self.period_s]):
             for method in GRID_METHODS:
-                sparse, stages = self.discretized(method, period)
+                try:
+                    sparse, stages = self.discretized(method, period)
+                except GridError as exc:
+                    rows.append({"period_s": float(period), "method": method, "error": str(exc)})
+                    continue
                 vib = []
                 for m in self.modes:
                     casc = float(np.prod([s.residual_vibration(m.wn, m.zeta) for s in stages]))

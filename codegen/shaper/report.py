@@ -27,7 +27,9 @@ Keys (SI units; every number a finite float):
     ``[{wn, zeta, source, continuous, discrete, discrete_cascade}]``: V (-) at each design mode.
 ``discretization``
     ``[{period_s, method, taps_sparse, taps_cascade, span_samples, residual_vibration}]``
-    for every grid method at the design's period (rounding's figures beside the exact method's).
+    for every grid method at the design's period (rounding's figures beside the exact method's);
+    a method that cannot realize the grid (``exact`` on a grid too coarse for positive taps) is
+    ``{period_s, method, error}`` with the reason instead.
 ``insensitivity``
     ``[{low_rad_s, high_rad_s, width, tolerance}]`` per mode: the band around it where the
     convolved shaper keeps V at or under the robustness tolerance (at the mode's damping), or null.
@@ -112,6 +114,9 @@ def format_shaper_text(section: dict) -> list[str]:
         lines.append(f"  mode wn = {row['wn']:8.4f} rad/s zeta = {row['zeta']:.4f} ({row['source']}): "
                      f"V continuous {row['continuous']:.2e}, discrete {row['discrete']:.2e}")
     for row in section["discretization"]:
+        if "error" in row:
+            lines.append(f"  grid {row['method']:<7} not realizable: {row['error']}")
+            continue
         v = ", ".join(f"{r['discrete']:.1e}" for r in row["residual_vibration"])
         lines.append(f"  grid {row['method']:<7} taps sparse {row['taps_sparse']:4d} cascade "
                      f"{row['taps_cascade']:3d}: V = {v}")

@@ -108,3 +108,38 @@ def test_computed_modes_need_plant_and_controller(builtin_design):
 
     with pytest.raises(DesignError, match=r"^shaper\.mode_source: got 'computed', expected 'explicit'"):
         design_shaper(replace(builtin_design, controller=None))
+
+
+def _coarse_grid_designs(text: str) -> dict[str, str]:
+    """Designs whose exact grid has no positive taps, on the method the grid_method error advises."""
+    import re
+
+    def sub(t, old, new):
+        assert old in t, old
+        return t.replace(old, new, 1)
+
+    nearest = 'grid_method = "nearest"'
+    coarse = sub(sub(text, "period_s = 0.001                  # s, shaper", "period_s = 0.5  # s, shaper"),
+                 'grid_method = "exact"', nearest)
+    explicit = re.sub(r"explicit_modes = \[.*?\n\]", "explicit_modes = [{ wn_rad_s = 6283.0, zeta = 0.0 }]",
+                      sub(text, 'mode_source = "computed"', 'mode_source = "explicit"'), count=1, flags=re.S)
+    assert "6283.0" in explicit
+    return {"coarse-period": coarse, "fast-mode": sub(explicit, 'grid_method = "exact"', nearest)}
+
+
+@pytest.mark.parametrize("case", ["coarse-period", "fast-mode"])
+def test_design_text_and_json_mark_an_unrealizable_exact_grid(builtin_toml, tmp_path, capsys, case):
+    # The grid_method refusal advises 'nearest'/'linear'; the comparison table of every method used to
+    # raise GridError from the exact method after that advice was taken.
+    f = tmp_path / "coarse.toml"
+    f.write_text(_coarse_grid_designs(builtin_toml)[case])
+    assert main(["design", "--design", str(f)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    exact = [ln for ln in captured.out.splitlines() if ln.startswith("  grid exact")]
+    assert len(exact) == 1 and "not realizable: no positive tap amplitudes" in exact[0], captured.out
+    assert main(["design", "--json", "--design", str(f)]) == 0
+    rows = json.loads(capsys.readouterr().out)["shaper"]["discretization"]
+    assert [r["method"] for r in rows] == ["nearest", "linear", "exact"]
+    assert rows[2].keys() == {"period_s", "method", "error"} and "no positive tap" in rows[2]["error"]
+    assert all("error" not in r and r["taps_sparse"] >= 1 for r in rows[:2])
