@@ -121,3 +121,29 @@ def test_a_destabilizing_controller_is_one_line_not_a_traceback(tmp_path, capsys
     # The shaper is designed from the closed loop's modes: an unstable loop has none to design for.
     lines = _run_bad(tmp_path, capsys, _replace(builtin_text, "gain = 1955.8085", "gain = -1955.8085"), "--shaper", "on")
     assert len(lines) == 1 and ": controller:" in lines[0] and "stabilizes" in lines[0]
+
+
+def test_integer_bounds_are_printed_in_full(tmp_path, capsys, builtin_text):
+    # 1 << 24 lines per revolution is the limit: the message says 16777216, not 1.67772e+07.
+    text = re.sub(r"^counts_per_rev = \d+", "counts_per_rev = 16777217", builtin_text, count=1, flags=re.M)
+    lines = _run_bad(tmp_path, capsys, text)
+    assert len(lines) == 1 and "sensor.encoder.counts_per_rev: got 16777217, expected an integer >= 1 and <= " \
+                               "16777216" in lines[0], lines
+
+
+@pytest.mark.parametrize("command", [["build", "--target", "float32"], ["check"], ["report"]])
+def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    rc = main([*command, "--out", ""])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and err == [f"codegen {command[0]}: --out: got '', expected a folder path (an empty one would "
+                               f"write into the current folder)"]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_check_names_the_folder_it_compared(tmp_path, capsys):
+    assert main(["build", "--target", "float32", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    assert main(["check", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert f"{tmp_path}/ is stale" in out and "generated/" not in out.replace(str(tmp_path), "")

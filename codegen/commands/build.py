@@ -13,6 +13,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
+from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
 from codegen.emit.render import TARGETS, generate
 from codegen.emit.writer import check_destination, read_tree, write_tree
@@ -56,6 +57,7 @@ def _folders(args, design) -> tuple[Path, dict[str, Path]]:
 
 
 def run(args, out) -> int:
+    require_folder_path(args.out, "--out")
     design = load_design(args.design)
     folder, machine_folders = _folders(args, design)
     for f in (folder, *machine_folders.values()):   # refuse a foreign or unwritable folder before any work

@@ -10,6 +10,7 @@ import argparse
 import difflib
 from pathlib import Path
 
+from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
 from codegen.emit.render import TARGETS, generate
 from codegen.emit.writer import read_tree, with_manifest
@@ -22,6 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args, out) -> int:
+    require_folder_path(args.out, "--out")
     design = load_design(args.design)
     stale = 0
     for target in TARGETS:
@@ -44,7 +46,8 @@ def run(args, out) -> int:
                 for line in list(diff)[:20]:
                     print("    " + line)
     if stale:
-        print(f"generated/ is stale: {stale} file(s); run `codegen build --target T` for each target and commit")
+        print(f"{args.out}/ is stale: {stale} file(s); run `codegen build --target T --out {args.out}` for each "
+              f"target and commit")
         return 1
-    print(f"generated/ is up to date ({', '.join(TARGETS)})")
+    print(f"{args.out}/ is up to date ({', '.join(TARGETS)})")
     return 0

@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 
+from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
 
 HELP = "write the design report: a static page with the paper's figures recomputed, and metrics.json"
@@ -35,6 +36,7 @@ def run(args, out) -> int:
     from codegen.report import ReportOptions, build_report, check_out_dir, validate, write_report
 
     t0 = time.perf_counter()
+    require_folder_path(args.out, "--out")
     design = load_design(args.design)
     options = ReportOptions(target=args.target, samples=args.samples, seed=args.seed, workers=args.workers,
                             verify_duration_s=args.verify_duration, stream=sys.stderr)

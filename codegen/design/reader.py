@@ -50,16 +50,20 @@ def is_finite_number(value: object) -> bool:
         return False
 
 
-def _bounds_text(gt, ge, lt, le) -> str:
+def _bounds_text(gt, ge, lt, le, *, exact: bool = False) -> str:
+    """``> 0 and <= 1e+06``; ``exact`` prints integer bounds in full (16777216, not 1.67772e+07)."""
+    def fmt(v) -> str:
+        return str(v) if exact and isinstance(v, int) else f"{v:g}"
+
     parts = []
     if gt is not None:
-        parts.append(f"> {gt:g}")
+        parts.append(f"> {fmt(gt)}")
     if ge is not None:
-        parts.append(f">= {ge:g}")
+        parts.append(f">= {fmt(ge)}")
     if lt is not None:
-        parts.append(f"< {lt:g}")
+        parts.append(f"< {fmt(lt)}")
     if le is not None:
-        parts.append(f"<= {le:g}")
+        parts.append(f"<= {fmt(le)}")
     return " and ".join(parts)
 
 
@@ -138,7 +142,7 @@ class Reader:
         if choices is not None:
             expected = "one of " + ", ".join(str(c) for c in choices)
         else:
-            bounds = _bounds_text(None, ge, None, le)
+            bounds = _bounds_text(None, ge, None, le, exact=True)
             expected = f"an integer{(' ' + bounds) if bounds else ''}"
         if unit:
             expected += f" ({unit})"

@@ -54,6 +54,7 @@ plants, or ordered plant pairs when there is a tracking spec), check plants x ch
 from __future__ import annotations
 
 import itertools
+import keyword
 import math
 import re
 
@@ -99,8 +100,10 @@ def _is_num(v) -> bool:
 
 # ------------------------------------------------------------------ the plant
 def _parse_parameter(r: Reader, name: str) -> Parameter | None:
-    if not re.fullmatch(_IDENT, name):
-        r.problem(name, name, f"a parameter name matching {_IDENT}")
+    if not re.fullmatch(_IDENT, name) or keyword.iskeyword(name) or name in expressions.FUNCTIONS:
+        # A keyword (lambda, True) or a function name (sqrt) could never be written in an expression.
+        r.problem(name, name, f"a parameter name matching {_IDENT} that is not a Python keyword or one of the "
+                              f"functions {', '.join(expressions.FUNCTIONS)}")
         r.raw(name, default=None)
         return None
     pr = r.section(name)

@@ -224,3 +224,16 @@ def test_hostile_expression_is_one_line_naming_the_field(payload, words):
     line = error_line(doc(num=f'["{payload}"]'))
     assert line.startswith(f"qft.plant.num[0]: got '{payload}', expected an expression of the parameters "
                            "['a', 'k'] (") and words in line
+
+
+@pytest.mark.parametrize("name", ["lambda", "True", "sqrt", "None"])
+def test_a_parameter_name_no_expression_can_use_is_refused(name):
+    from importlib import resources
+
+    text = (resources.files("codegen.design") / "builtin" / "qft_example.toml").read_text()
+    text = text.replace("Te = { nominal = 0.02", f"{name} = {{ nominal = 0.02, min = 0.01, max = 0.03 }}\nTe = {{ nominal = 0.02", 1)
+    with pytest.raises(DesignError) as info:
+        load_design_text(text.encode(), "x.toml")
+    assert info.value.lines()[0].startswith(f"qft.plant.parameters.{name}: got '{name}', expected a parameter name "
+                                            f"matching"), info.value.lines()
+    assert "not a Python keyword" in info.value.lines()[0]
