@@ -63,7 +63,7 @@ import numpy as np
 from codegen import expr as expressions
 from codegen.design.physics import check_filter
 from codegen.design.reader import Reader, is_finite_number
-from codegen.design.tfspec import read_tf
+from codegen.design.tfspec import MAX_ORDER, read_tf
 from codegen.errors import Problem
 from codegen.expr import Expression, check_over_box, interval_bounds
 from codegen.lti import TF
@@ -74,6 +74,8 @@ from codegen.uncertain import Parameter, UncertainPlant
 __all__ = ["parse_qft", "QftProblem"]
 
 _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
+MAX_SPEC_DB = 300.0
+"""Largest magnitude (dB) of a spec limit, weight or tracking bound at a design frequency of its band."""
 _FREE_ITEMS = ("real", "complex")
 _BOX_BUDGET = 1_000_000  # interval node visits spent proving the [qft.plant] coefficients over the box
 
@@ -133,11 +135,12 @@ def _parse_parameter(r: Reader, name: str) -> Parameter | None:
 
 def _parse_coefficients(r: Reader, key: str, names: set[str]) -> list[tuple[str, Expression]] | None:
     """The coefficient list ``key`` as (text, parsed expression) pairs, or None when bad."""
-    expected = "a non-empty list of coefficients (numbers or expressions of the parameters), descending powers of s"
+    expected = (f"a list of 1 to {MAX_ORDER + 1} coefficients (numbers or expressions of the parameters), "
+                "descending powers of s")
     value = r.raw(key, expected=expected)
     if value is None:
         return None
-    if not isinstance(value, list) or not value:
+    if not isinstance(value, list) or not value or len(value) > MAX_ORDER + 1:
         r.problem(key, value, expected)
         return None
     out = []
@@ -297,6 +300,36 @@ def _parse_band(r: Reader, freqs: list[float] | None) -> tuple[float, float] | N
     return (band[0], band[1])
 
 
+def _spec_tf_ok(r: Reader, key: str, tf: TF, w: np.ndarray, *, stable: bool) -> bool:
+    """A spec's transfer function (a tracking bound, a weight): finite, in range, and stable if ``stable``.
+
+    A tracking model with a pole on the imaginary axis or in the right half-plane is no model of a
+    response to follow, and a bound or weight beyond +-300 dB (the range of ``limit_db``) at a
+    design frequency of the band only overflows the bounds' arithmetic.
+    """
+    seen: set[str] = set()
+
+    def report(path, value, expected):
+        if path not in seen:   # a complex pair of the num/den form is one field: one line
+            seen.add(path)
+            r.problems.append(Problem(path, value, expected))
+
+    if stable and not check_filter(r.field_path(key), tf, r.raw(key, default=None), None, integrator_ok=False,
+                                   report=report):
+        return False
+    with np.errstate(all="ignore"):
+        mag = np.abs(tf.freqresp(w))
+    if not np.all(np.isfinite(mag)) or np.any(mag < 10 ** (-MAX_SPEC_DB / 20)) or np.any(mag > 10 ** (MAX_SPEC_DB / 20)):
+        r.problem(key, tf.to_dict(), f"a transfer function within -{MAX_SPEC_DB:g} and +{MAX_SPEC_DB:g} dB at every "
+                                     f"design frequency of the band")
+        return False
+    return True
+
+
+def _band_frequencies(band: tuple[float, float], freqs: list[float]) -> np.ndarray:
+    return np.array([w for w in freqs if band[0] * (1 - 1e-9) <= w <= band[1] * (1 + 1e-9)])
+
+
 def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
     band = _parse_band(r, freqs)
     if kind == "tracking":
@@ -305,7 +338,10 @@ def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
         if band is False or lower is None or upper is None or freqs is None:
             return None
         band = band or (freqs[0], freqs[-1])
-        w = np.array([w for w in freqs if band[0] * (1 - 1e-9) <= w <= band[1] * (1 + 1e-9)])
+        w = _band_frequencies(band, freqs)
+        ok_lower = _spec_tf_ok(r, "lower", lower, w, stable=True)
+        if not (_spec_tf_ok(r, "upper", upper, w, stable=True) and ok_lower):
+            return None
         if np.any(np.abs(upper.freqresp(w)) <= np.abs(lower.freqresp(w))):
             r.problem("upper", upper.to_dict(), "|upper(jw)| > |lower(jw)| at every design frequency of the band")
             return None
@@ -324,7 +360,11 @@ def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
         limit = Limit(db=value) if value is not None else None
     if band is False or limit is None or freqs is None:
         return None
-    return Spec(kind, band or (freqs[0], freqs[-1]), limit=limit)
+    band = band or (freqs[0], freqs[-1])
+    if limit.weight is not None and not _spec_tf_ok(r, "weight", limit.weight, _band_frequencies(band, freqs),
+                                                    stable=False):
+        return None
+    return Spec(kind, band, limit=limit)
 
 
 # ------------------------------------------------------------ the structures

@@ -237,3 +237,37 @@ def test_a_parameter_name_no_expression_can_use_is_refused(name):
     assert info.value.lines()[0].startswith(f"qft.plant.parameters.{name}: got '{name}', expected a parameter name "
                                             f"matching"), info.value.lines()
     assert "not a Python keyword" in info.value.lines()[0]
+
+
+def _qft_example() -> str:
+    from importlib import resources
+
+    return (resources.files("codegen.design") / "builtin" / "qft_example.toml").read_text()
+
+
+@pytest.mark.parametrize("old,new,field", [
+    # A marginal tracking model: a pole on the imaginary axis at a design frequency (5 rad/s).
+    ("upper = { num = [26.25], den = [1.0, 7.0, 25.0] }", "upper = { num = [26.25], den = [1.0, 0.0, 25.0] }",
+     "qft.specs.tracking.upper"),
+    # A tracking bound of -6000 dB: the ratio of the bounds overflowed.
+    ("lower = { num = [3.8], den = [1.0, 4.0, 4.0] }", "lower = { num = [1e-300], den = [1.0, 4.0, 4.0] }",
+     "qft.specs.tracking.lower"),
+    # A weight with a pole on a design frequency: |W| infinite there.
+    ("weight = { num = [2.0, 0.0], den = [1.0, 4.0] }", "weight = { num = [2.0, 0.0], den = [1.0, 0.0, 4.0] }",
+     "qft.specs.output_disturbance.weight"),
+])
+def test_spec_transfer_functions_are_finite_and_stable(old, new, field):
+    text = _qft_example()
+    assert old in text
+    with pytest.raises(DesignError) as info:
+        load_design_text(text.replace(old, new).encode(), "x.toml")
+    lines = info.value.lines()
+    assert len(lines) == 1 and lines[0].startswith(field), lines
+
+
+def test_a_plant_polynomial_beyond_the_order_limit_is_refused():
+    text = _qft_example().replace('den = ["Tm*Te", "Tm + Te", 1]', "den = [" + ", ".join(["1"] * 100001) + "]")
+    with pytest.raises(DesignError) as info:
+        load_design_text(text.encode(), "x.toml")
+    lines = info.value.lines()
+    assert len(lines) == 1 and lines[0].startswith("qft.plant.den: got") and "1 to 21 coefficients" in lines[0]
