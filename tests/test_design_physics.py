@@ -240,3 +240,44 @@ def test_a_plant_too_stiff_for_the_rk4_step_is_refused():
     assert [ln.split(":")[0] for ln in info.value.lines()] == ["simulation.rk4_substeps"]
     assert "at least 2 RK4 steps" in info.value.lines()[0]
     load_design_text(_sub(text, "rk4_substeps = 1 ", "rk4_substeps = 2 ").encode(), "x.toml")
+
+
+# --------------------------------------------------------------- prefilter DC gain, runs that do not settle
+@pytest.mark.parametrize("old,new", [
+    (PREFILTER, "gain = 36.0\nzeros = []\npoles = [-6.0, -6.0]"),
+    ("gain = 1955.8085", "gain = 1.0"),
+], ids=["double-pole", "soft-controller"])
+def test_design_text_reports_a_run_that_does_not_settle(tmp_path, capsys, old, new):
+    # The fixed-point accuracy summary has no settling-time change when a run does not settle (None):
+    # the text report multiplied it by 100 and exited 1 with a TypeError.
+    f = tmp_path / "slow.toml"
+    f.write_text(_sub(_text("pendulum"), old, new))
+    assert main(["design", "--design", str(f)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    against = [ln for ln in captured.out.splitlines() if "against float64" in ln]
+    assert against and any("settling time change n/a (not settled)" in ln for ln in against), against
+
+
+def test_a_non_minimum_phase_prefilter_is_accepted(tmp_path, capsys):
+    # A right-half-plane zero is legal (it undershoots, then arrives): with a negative gain F(0) = +1.
+    f = tmp_path / "nmp.toml"
+    f.write_text(_sub(_text("pendulum"), PREFILTER, "gain = -6.0688\nzeros = [1.0]\npoles = [-6.069]"))
+    assert main(["design", "--design", str(f)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and "against float64: settling time change" in captured.out
+
+
+@pytest.mark.parametrize("new,path,words", [
+    ("gain = -6.0688\nzeros = []\npoles = [-6.069]", "prefilter.gain", "F(0) = gain x prod(-zeros) / prod(-poles) = -0.999967"),
+    ("gain = 6.0688\nzeros = [1.0]\npoles = [-6.069]", "prefilter.gain", "give the gain the other sign"),
+    ("gain = 6.0688\nzeros = [-2.0, 0.0]\npoles = [-6.069, -20.0]", "prefilter.zeros[1]", "zero at s = 0"),
+    ("num = [6.0688, 0.0]\nden = [1.0, 6.069]", "prefilter.num", "F(0) = num(0) / den(0) > 0 (it is 0"),
+    ("num = [-6.0688]\nden = [1.0, 6.069]", "prefilter.num", "against the reference"),
+], ids=["negative-gain", "rhp-zero-positive-gain", "zero-at-origin", "num-den-zero-at-origin", "num-den-negative"])
+def test_a_prefilter_without_a_positive_dc_gain_is_refused(tmp_path, capsys, new, path, words):
+    # The loop tracks F(0) r: F(0) < 0 drives the payload away from the reference, F(0) = 0 never reaches it.
+    line = _refused(tmp_path, capsys, _sub(_text("pendulum"), PREFILTER, new), path, "design")
+    assert "positive DC gain" in line or "zero away from the origin" in line
+    assert words in line, line
+

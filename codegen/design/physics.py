@@ -105,6 +105,33 @@ def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | Non
     return ok
 
 
+def _check_prefilter_dc(prefilter: TF, table: Mapping, report: Report) -> bool:
+    """F(0) > 0: the loop tracks F(0) r in steady state, so F(0) <= 0 sends the payload the wrong way or nowhere.
+
+    Called once the poles are stable (den(0) != 0). A right-half-plane zero is allowed (a non-minimum-phase
+    prefilter undershoots but arrives); only the sign of the steady state is checked.
+    """
+    dc = prefilter.dc_gain()
+    if dc > 0.0:
+        return True
+    items = _root_items(table, "zeros")
+    if items is None:                              # num/den form: the constant terms set F(0)
+        report("prefilter.num", list(prefilter.num),
+               f"a prefilter with a positive DC gain F(0) = num(0) / den(0) > 0 (it is {dc:.6g}: "
+               f"{'the payload never reaches the reference' if dc == 0 else 'the payload moves against the reference'})")
+        return False
+    for i, item, z in items:
+        if z == 0:
+            report(f"prefilter.zeros[{i}]", item,
+                   "a zero away from the origin: a prefilter zero at s = 0 makes the DC gain F(0) = 0, so the "
+                   "payload never reaches the reference")
+            return False
+    report("prefilter.gain", table.get("gain"),
+           f"a prefilter with a positive DC gain F(0) > 0 (F(0) = gain x prod(-zeros) / prod(-poles) = {dc:.6g} "
+           f"moves the payload against the reference: give the gain the other sign)")
+    return False
+
+
 def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
     """The controller stabilizes the linearized pendulum at the nominal payload and the range's ends."""
     from codegen.models import closed_loop_poles, linear_model
@@ -195,8 +222,9 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
         filters_ok &= check_filter("controller", controller, document.get("controller"), period,
                                     integrator_ok=True, report=report)
     if prefilter is not None and isinstance(document.get("prefilter"), Mapping):
-        filters_ok &= check_filter("prefilter", prefilter, document.get("prefilter"), period,
-                                    integrator_ok=False, report=report)
+        pre_ok = check_filter("prefilter", prefilter, document.get("prefilter"), period,
+                              integrator_ok=False, report=report)
+        filters_ok &= pre_ok and _check_prefilter_dc(prefilter, document["prefilter"], report)
     plant_ok = True
     if filters_ok and controller is not None:
         # One problem for the controller: the template is checked once the pendulum's loop holds.

@@ -116,6 +116,11 @@ def fixed_point_section(design) -> dict:
     return {"spec": spec.to_dict(), "targets": _cached(design, design.sha256)}
 
 
+def _percent(change: float | None, missing: str) -> str:
+    """``<= x %`` of a relative change, or ``n/a (missing)`` when no run gives one."""
+    return f"n/a ({missing})" if change is None else f"<= {100 * change:.3g} %"
+
+
 def format_fixed_text(section: dict) -> list[str]:
     """Human-readable lines of the section."""
     lines = ["fixed point (q31: 32-bit data, 64-bit accumulators; q15: 16-bit data, 32-bit accumulators):"]
@@ -139,7 +144,14 @@ def format_fixed_text(section: dict) -> list[str]:
         if acc:
             s = acc["summary"]
             snr = s["force_snr_db_min"]
-            lines.append(f"    against float64: settling time change <= {100 * s['settling_time_relative_change_max']:.3g} %, "
-                         f"peak force change <= {100 * s['max_abs_u_relative_change_max']:.3g} %, "
-                         f"force SNR >= {snr:.1f} dB" if snr is not None else "    against float64: identical forces")
+            if snr is None:
+                lines.append("    against float64: identical forces")
+            else:
+                # Each relative change is None when no run yields it: a run that never settles (a slow
+                # or non-minimum-phase prefilter, a soft controller) has no settling time, and a run
+                # whose float64 force is zero has no relative force change.
+                settle = _percent(s["settling_time_relative_change_max"], "not settled")
+                peak = _percent(s["max_abs_u_relative_change_max"], "no float64 force")
+                lines.append(f"    against float64: settling time change {settle}, peak force change {peak}, "
+                             f"force SNR >= {snr:.1f} dB")
     return lines
