@@ -281,3 +281,62 @@ def test_a_prefilter_without_a_positive_dc_gain_is_refused(tmp_path, capsys, new
     assert "positive DC gain" in line or "zero away from the origin" in line
     assert words in line, line
 
+
+# --------------------------------------------------------------- lightly damped poles
+LIGHT = "[[-1e-3, 30.0]]"
+
+
+@pytest.mark.parametrize("old,path", [("poles = [-6.069]", "prefilter.poles[0]"),
+                                      ("poles = [-17.46, -29.17]", "controller.poles[0]")],
+                         ids=["prefilter", "controller"])
+def test_a_lightly_damped_pole_is_refused_by_design_and_build(tmp_path, capsys, old, path):
+    # |p| T = 0.03 passes the |p| T rule, but |z| = 1 - 1e-6 rings for 6.9e7 samples: the fixed-point
+    # bounds raised "ValueError: impulse response needs 69093166 samples" (exit 1, traceback).
+    text = _sub(_text("pendulum"), old, f"poles = {LIGHT}")
+    for argv in (["design"], ["build", "--target", "q31", "--out", str(tmp_path / "gen")]):
+        line = _refused(tmp_path, capsys, text, path, *argv)
+        assert "decays by at least" in line and "20000000 samples" in line, line
+    assert not (tmp_path / "gen").exists()
+
+
+def test_the_decay_rule_and_the_impulse_budget_agree(tmp_path, capsys):
+    # Just above the threshold the q31 bounds fit the budget; just below, the file check refuses.
+    from codegen.fixed.realize import MIN_DECAY_PER_SAMPLE
+
+    T = 0.001
+    for factor, rc in ((1.05, 0), (0.95, 2)):
+        re_p = -factor * MIN_DECAY_PER_SAMPLE / T * (1 + (30.0 * T / 2) ** 2)   # Tustin's decay at 30 rad/s
+        f = tmp_path / f"edge{factor}.toml"
+        f.write_text(_sub(_text("pendulum"), "poles = [-6.069]", f"poles = [[{re_p!r}, 30.0]]"))
+        out = tmp_path / f"gen{factor}"
+        assert main(["build", "--target", "q31", "--out", str(out), "--design", str(f)]) == rc
+        err = capsys.readouterr().err
+        assert out.exists() == (rc == 0)
+        if rc:
+            assert LINE.match(err.strip()) and "prefilter.poles[0]" in err, err
+        else:
+            assert err == "", err
+
+
+def test_a_pole_that_q15_rounding_puts_on_the_unit_circle_is_one_line(tmp_path, capsys):
+    # Accepted (decay 3.6e-6 per sample) and built for q31, but 16-bit coefficients put the pole at
+    # |z| = 1: an infinite bound used to raise ValueError in choose_format.
+    text = _sub(_text("pendulum"), "poles = [-6.069]", "poles = [[-3.63e-3, 30.0]]")
+    line = _refused(tmp_path, capsys, text, "prefilter", "build", "--target", "q15", "--out", str(tmp_path / "g"))
+    assert "rounded to q15 coefficients" in line
+    assert not (tmp_path / "g").exists()
+
+
+def test_an_impulse_response_over_the_budget_in_the_build_is_one_line(monkeypatch):
+    # The file check keeps float poles inside the budget; a pole the quantization moves nearer to
+    # |z| = 1 can still exceed it. Planted here with a 1000-sample budget.
+    import codegen.fixed.ranges as ranges
+    from codegen.fixed import fixed_tables
+    from codegen.fixed.realize import impulse_l1
+
+    monkeypatch.setattr(ranges, "impulse_l1", lambda num, den: impulse_l1(num, den, max_samples=1000))
+    with pytest.raises(BuildError) as info:
+        fixed_tables(load_design(), "q31")
+    line = str(info.value)
+    assert "\n" not in line and line.startswith("prefilter: got a discrete pole at |z| = 0.99"), line
+    assert "needs" in line and "decay by at least" in line

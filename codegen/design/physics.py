@@ -18,10 +18,11 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from codegen.fixed.realize import IMPULSE_MAX_SAMPLES, MIN_DECAY_PER_SAMPLE
 from codegen.lti import TF
 
-__all__ = ["check_physics", "check_filter", "MIN_POLE_PERIOD_PRODUCT", "MAX_ROOT_RAD_S", "MAX_COEFFICIENT",
-           "MIN_SQUARE_PERIODS",
+__all__ = ["check_physics", "check_filter", "MIN_POLE_PERIOD_PRODUCT", "MIN_DECAY_PER_SAMPLE", "MAX_ROOT_RAD_S",
+           "MAX_COEFFICIENT", "MIN_SQUARE_PERIODS",
            "MAX_SIMULATION_STEPS", "MIN_TRAVEL_COUNTS"]
 
 # |p| T of the slowest nonzero pole of G and F, at least: below it the discrete pole sits
@@ -63,13 +64,30 @@ def _fmt_root(p: complex) -> str:
     return f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g}{p.imag:+.6g}j"
 
 
+def _decay_per_sample(p: complex, period_s: float, method: str | None, prewarp_rad_s: float | None) -> float:
+    """-ln|z| of the discrete pole of ``p`` (rad/s) by the sampling method: how much it decays per sample.
+
+    ZOH and matched map a pole to exp(p T): the decay is exactly -Re(p) T. Tustin maps it to
+    (1 + q) / (1 - q), q = p T / 2 (scaled by w_a / w with prewarp), which decays less than -Re(p) T
+    for a pole high in frequency, so the check uses the pole the build will discretize.
+    """
+    if method != "tustin":
+        return -p.real * period_s
+    scale = 1.0
+    if prewarp_rad_s:
+        scale = (2.0 / period_s * math.tan(prewarp_rad_s * period_s / 2.0)) / prewarp_rad_s
+    q = p * scale * period_s / 2.0
+    return -math.log(abs((1.0 + q) / (1.0 - q)))
+
+
 def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | None, *, integrator_ok: bool,
-                  report: Report) -> bool:
+                  report: Report, method: str | None = None, prewarp_rad_s: float | None = None) -> bool:
     """Roots, coefficients and poles of a filter (G, F, a sensor); False when a problem was reported.
 
     ``table`` is the design file's table (for the ``poles[i]`` paths of the factored form) or None;
     ``period_s`` the control period (None: no check of slow poles against it); ``integrator_ok``
     allows poles at 0 (a controller's integrator), else every pole must have a negative real part.
+    ``method`` and ``prewarp_rad_s`` are the sampling's (None: exp(p T), the ZOH and matched map).
     """
     ok = True
     roots = np.concatenate([tf.poles(), tf.zeros()]) if tf.order or len(tf.num) > 1 else np.zeros(0)
@@ -101,6 +119,17 @@ def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | Non
             report(path, item, f"a pole with |p| >= {MIN_POLE_PERIOD_PRODUCT:g} / sampling.control_period_s = "
                                f"{MIN_POLE_PERIOD_PRODUCT / period_s:.6g} rad/s (slower poles are lost to the "
                                f"coefficients' resolution), or a longer sampling.control_period_s")
+            ok = False
+        elif period_s is not None and (decay := _decay_per_sample(p, period_s, method, prewarp_rad_s)) \
+                < MIN_DECAY_PER_SAMPLE:
+            # |p| T can be large while Re(p) T is tiny: a lightly damped pair rings for 2 ln(1e15) / decay
+            # samples, and the fixed-point bounds sum the impulse response over that many.
+            report(path, item, f"a pole that decays by at least {MIN_DECAY_PER_SAMPLE:.4g} per sample, -ln|z| of "
+                               f"the discrete pole (here {decay:.4g}; about |Re(p)| >= "
+                               f"{MIN_DECAY_PER_SAMPLE / period_s:.4g} rad/s at sampling.control_period_s = "
+                               f"{period_s:g} s): a slower pole rings past the {IMPULSE_MAX_SAMPLES} samples of "
+                               f"impulse response the fixed-point bounds can sum; more damping, or a longer "
+                               f"sampling.control_period_s")
             ok = False
     return ok
 
@@ -217,13 +246,14 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
     when it is absent or already reported bad (the checks that need it are skipped).
     """
     period = sampling.control_period_s if sampling is not None else None
+    how = {"method": sampling.method, "prewarp_rad_s": sampling.prewarp_rad_s} if sampling is not None else {}
     filters_ok = True
     if controller is not None:
         filters_ok &= check_filter("controller", controller, document.get("controller"), period,
-                                    integrator_ok=True, report=report)
+                                    integrator_ok=True, report=report, **how)
     if prefilter is not None and isinstance(document.get("prefilter"), Mapping):
         pre_ok = check_filter("prefilter", prefilter, document.get("prefilter"), period,
-                              integrator_ok=False, report=report)
+                              integrator_ok=False, report=report, **how)
         filters_ok &= pre_ok and _check_prefilter_dc(prefilter, document["prefilter"], report)
     plant_ok = True
     if filters_ok and controller is not None:

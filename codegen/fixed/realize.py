@@ -22,7 +22,26 @@ import numpy as np
 
 from codegen.discretize import Section
 
-__all__ = ["fixed_realization", "split_section", "cascade_tf", "impulse_l1", "realization_sensitivity"]
+__all__ = ["fixed_realization", "split_section", "cascade_tf", "impulse_l1", "realization_sensitivity",
+           "ImpulseBudgetError", "IMPULSE_TOL", "IMPULSE_MAX_SAMPLES", "MIN_DECAY_PER_SAMPLE"]
+
+IMPULSE_TOL = 1e-15               # the neglected tail of an l1 norm, relative (see impulse_l1)
+IMPULSE_MAX_SAMPLES = 20_000_000  # samples of impulse response per l1 norm: the time and memory budget
+# The samples impulse_l1 adds to the decay count (64 + the sizes of num and den): the design file's
+# filters stay far below it (degree <= 20 each, a cascade of both at most 2 x 20 + 1 coefficients).
+_IMPULSE_OVERHEAD_SAMPLES = 1000
+# -ln|z| of the slowest discrete pole, at least, for an l1 norm to fit the budget: impulse_l1 needs
+# 2 ln(1/tol) / (-ln|z|) samples. codegen.design.physics refuses slower poles of G and F up front
+# with this same figure, so a design the file check accepts has bounds the build can compute.
+MIN_DECAY_PER_SAMPLE = 2.0 * float(np.log(1.0 / IMPULSE_TOL)) / (IMPULSE_MAX_SAMPLES - _IMPULSE_OVERHEAD_SAMPLES)
+
+
+class ImpulseBudgetError(ValueError):
+    """An l1 norm whose impulse response would need more than the budget of samples (a pole near |z| = 1)."""
+
+    def __init__(self, samples: int, rho: float):
+        super().__init__(f"impulse response needs {samples} samples (slowest pole |z| = {rho!r})")
+        self.samples, self.rho = samples, rho
 
 
 def _linear_factors(b0: float, b1: float, b2: float):
@@ -52,13 +71,13 @@ def cascade_tf(sections) -> tuple[np.ndarray, np.ndarray]:
     return num, den
 
 
-def impulse_l1(num, den, tol: float = 1e-15, max_samples: int = 20_000_000) -> float:
+def impulse_l1(num, den, tol: float = IMPULSE_TOL, max_samples: int = IMPULSE_MAX_SAMPLES) -> float:
     """Sum of |h[n]| of the stable filter num/den (powers of z^-1).
 
     The response is computed until the slowest pole has decayed below ``tol``
     (``rho^n < tol``) twice over, so the neglected tail is below ``tol``
     relative to the response's size; infinite for a pole on or outside the
-    unit circle.
+    unit circle; :class:`ImpulseBudgetError` beyond ``max_samples``.
     """
     import scipy.signal
 
@@ -72,7 +91,7 @@ def impulse_l1(num, den, tol: float = 1e-15, max_samples: int = 20_000_000) -> f
     if rho > 0.0:
         n += int(np.ceil(2.0 * np.log(tol) / np.log(rho)))
     if n > max_samples:
-        raise ValueError(f"impulse response needs {n} samples (slowest pole |z| = {rho!r})")
+        raise ImpulseBudgetError(n, rho)
     x = np.zeros(n)
     x[0] = 1.0
     return float(np.sum(np.abs(scipy.signal.lfilter(num, den, x))))

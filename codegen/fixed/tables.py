@@ -34,6 +34,7 @@ format changes.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from codegen.design import Design
@@ -41,7 +42,7 @@ from codegen.errors import BuildError
 from codegen.fixed.formats import QFormat, choose_format, to_fixed
 from codegen.fixed.quantize import FixedSection, Scale, ShaperStageQ, choose_scale, quantize_section, quantize_stage
 from codegen.fixed.ranges import NodeBound, cascade_bounds
-from codegen.fixed.realize import fixed_realization
+from codegen.fixed.realize import IMPULSE_MAX_SAMPLES, MIN_DECAY_PER_SAMPLE, ImpulseBudgetError, fixed_realization
 from codegen.fixed.spec import FixedPointSpec
 from codegen.fixed.targets import FIXED_TARGETS, FixedTarget
 from codegen.tables import ControllerTables, controller_tables
@@ -225,6 +226,31 @@ def _stage_list(base: ControllerTables, t: FixedTarget) -> list[ShaperStageQ]:
     return [quantize_stage(st.delays, st.amplitudes, t, f"shaper stage {i}") for i, st in enumerate(base.shaper.stages)]
 
 
+def _radius(coeffs) -> float:
+    """Largest |z| of the poles of a (b0, b1, b2, a1, a2) section, CMSIS sign: roots of z^2 - a1 z - a2."""
+    import numpy as np
+
+    a1, a2 = coeffs[3], coeffs[4]
+    return float(np.max(np.abs(np.roots([1.0, -a1, -a2])))) if a2 else abs(a1)
+
+
+@contextmanager
+def _impulse_budget(where: str):
+    """An l1 norm beyond the sample budget as one line naming the filter (was a ValueError traceback).
+
+    The design check refuses continuous poles that decay slower than MIN_DECAY_PER_SAMPLE; this still
+    catches a pole that quantization or the cascade moves nearer to |z| = 1 than the float pole was.
+    """
+    try:
+        yield
+    except ImpulseBudgetError as exc:
+        raise BuildError(f"{where}: got a discrete pole at |z| = {exc.rho:.12g}, expected poles that decay by at "
+                         f"least {MIN_DECAY_PER_SAMPLE:.4g} per sample (-ln|z|): the fixed-point bounds sum at "
+                         f"most {IMPULSE_MAX_SAMPLES} samples of impulse response and this pole needs "
+                         f"{exc.samples} (a faster or better damped pole, or a longer sampling.control_period_s)"
+                         ) from None
+
+
 class _Builder:
     """One pass of quantization and bounds for a given set of formats (fraction bits)."""
 
@@ -232,8 +258,10 @@ class _Builder:
         self.design, self.base, self.t, self.spec = design, base, t, spec
         _check_stable(base.prefilter.sections, "prefilter")
         _check_stable(base.controller.sections, "controller")
-        self.pre_f = fixed_realization(base.prefilter.sections)
-        self.ctl_f = fixed_realization(base.controller.sections)
+        with _impulse_budget("prefilter"):
+            self.pre_f = fixed_realization(base.prefilter.sections)
+        with _impulse_budget("controller"):
+            self.ctl_f = fixed_realization(base.controller.sections)
         self.stages = _stage_list(base, t)
 
     def fmt(self, f: int) -> QFormat:
@@ -246,7 +274,17 @@ class _Builder:
             q.append(quantize_section(s, f_in, f_out, self.t, feedback=self.spec.error_feedback,
                                       max_post_shift=self.spec.max_post_shift, where=f"{where} section {i}"))
             f_in = f_out
-        bounds = cascade_bounds([s.real_units for s in q], in_bound, [self.fmt(f).lsb for f in out_fracs])
+        with _impulse_budget(where):
+            bounds = cascade_bounds([s.real_units for s in q], in_bound, [self.fmt(f).lsb for f in out_fracs])
+        for i, (s, nb) in enumerate(zip(q, bounds)):
+            if not math.isfinite(nb.total):
+                # The float poles are inside the circle (_check_stable); rounding the a's to the word
+                # moved a pole that close to |z| = 1 onto or past it: the l1 norm is infinite.
+                radius = _radius(s.real_units)
+                raise BuildError(f"{where}: got a pole at |z| = {radius:.9g} once section {i} is rounded to "
+                                 f"{self.t.name} coefficients, expected every quantized pole inside the unit circle "
+                                 f"(a faster or better damped pole, a longer sampling.control_period_s, or a wider "
+                                 f"target)")
         return tuple(q), bounds
 
     def run(self, fr: dict) -> dict:
@@ -288,9 +326,11 @@ def _iterate(b: _Builder) -> tuple[dict, dict]:
     for st in b.stages:
         ref0 *= max(1.0, st.l1)
     x0 = max(max(abs(v) for v in b.base.travel_range_m), max(abs(v) for v in b.base.reference_range_m))
-    pre0 = cascade_bounds([s.as_tuple() for s in b.pre_f], ref0, [0.0] * len(b.pre_f))
+    with _impulse_budget("prefilter"):
+        pre0 = cascade_bounds([s.as_tuple() for s in b.pre_f], ref0, [0.0] * len(b.pre_f))
     e0 = pre0[-1].total + x0
-    ctl0 = cascade_bounds([s.as_tuple() for s in b.ctl_f], e0, [0.0] * len(b.ctl_f))
+    with _impulse_budget("controller"):
+        ctl0 = cascade_bounds([s.as_tuple() for s in b.ctl_f], e0, [0.0] * len(b.ctl_f))
     fr = {"reference": choose_format(ref0, t.word_bits, h).frac_bits,
           "position": choose_format(x0, t.word_bits, h).frac_bits,
           "prefilter": [_choose(n, t, h) for n in pre0],
