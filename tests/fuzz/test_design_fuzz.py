@@ -33,13 +33,15 @@ WORKER = Path(__file__).with_name("worker.py")
 
 
 def test_corpus_covers_every_field_class():
-    cases = make_cases(CASES, SEED)
+    # The classes are drawn round-robin: 16 cases per design hold every one (a smaller
+    # CODEGEN_FUZZ_CASES, for a quick look, runs a subset).
+    cases = make_cases(max(CASES, 16), SEED)
     for design in DESIGNS:
         classes = {c["class"] for c in cases if c["design"] == design}
         assert {"type", "extreme", "perturb", "list", "text", "free_text", "missing", "unknown",
                 "nesting"} <= classes, (design, classes)
     assert "expression" in {c["class"] for c in cases if c["design"] == "qft_example"}
-    assert make_cases(CASES, SEED) == cases  # reproducible from the seed
+    assert make_cases(max(CASES, 16), SEED) == cases  # reproducible from the seed
 
 
 @pytest.fixture(scope="module")
