@@ -28,7 +28,7 @@ macro. The C23 "potentially reserved" prefixes (``is``, ``to``, ``str``, ``mem``
 implementation actually defines, and refusing them would refuse ``tower_crane``.
 
 This module is the design package's knowledge of the runtime's names (the
-design package does not import the emitter); ``tests/codegen/test_c_safety.py``
+design package does not import the emitter); ``tests/c_code/test_c_safety.py``
 cross-checks it against every identifier and file name in ``templates/`` and
 every name the generated files define, so that it cannot drift.
 """
