@@ -321,17 +321,22 @@ def test_build_refuses_an_edited_file_and_force_overwrites_only_its_own(tmp_path
     assert status == 2 and "got thesis.tex, expected" in _one_line(err)  # still not codegen's
 
 
+def _built_with_a_victim_beside(tmp_path, capsys) -> tuple[Path, Path, Path]:
+    """A float32 build under ``out`` and an empty user folder ``victim`` outside it."""
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    assert main(["build", "--target", "float32", "--out", str(out)]) == 0
+    capsys.readouterr()
+    victim.mkdir()
+    return out, out / "pendulum" / "float32", victim
+
+
 @pytest.mark.parametrize("force", [False, True])
 def test_a_planted_link_and_manifest_never_reach_outside_the_folder(tmp_path, capsys, force):
     """A committed generated folder is someone else's text: a symbolic link in it, listed in its manifest,
     must not let a rebuild (even with --force) remove or write files outside it."""
     import hashlib
 
-    out, victim = tmp_path / "out", tmp_path / "victim"
-    assert main(["build", "--target", "float32", "--out", str(out)]) == 0
-    capsys.readouterr()
-    target = out / "pendulum" / "float32"
-    victim.mkdir()
+    out, target, victim = _built_with_a_victim_beside(tmp_path, capsys)
     (victim / "thesis.tex").write_text("thesis")
     (target / "link").symlink_to(victim)
     digest = hashlib.sha256(b"thesis").hexdigest()
@@ -348,11 +353,7 @@ def test_a_planted_incoming_folder_never_reaches_outside_the_folder(tmp_path, ca
     into (or remove from) a folder a link points at."""
     import hashlib
 
-    out, victim = tmp_path / "out", tmp_path / "victim"
-    assert main(["build", "--target", "float32", "--out", str(out)]) == 0
-    capsys.readouterr()
-    target = out / "pendulum" / "float32"
-    victim.mkdir()
+    out, target, victim = _built_with_a_victim_beside(tmp_path, capsys)
     (victim / "keep.txt").write_text("keep")
     incoming = target / ".codegen-incoming"
     (incoming / "link").mkdir(parents=True)

@@ -104,22 +104,26 @@ def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | Non
         report(path, table.get("gain", list(tf.num)) if isinstance(table, Mapping) else 0.0,
                "a nonzero gain (a zero transfer function passes nothing)")
         return False
+    reported: set[str] = set()
     for path, item, p in _poles_with_paths(name, tf, table):
-        if integrator_ok and p == 0:
-            continue
+        if (integrator_ok and p == 0) or path in reported:
+            continue   # the num/den form's poles share one field (den): one line for it, not one per pole
         if integrator_ok and (p.real > 0 or (p.real == 0 and p.imag != 0)):
             report(path, item, f"a stable pole: real part < 0, or an integrator at 0 (rad/s); "
                                f"{_fmt_root(p)} rad/s makes the controller itself unstable")
             ok = False
+            reported.add(path)
         elif not integrator_ok and p.real >= 0:
             report(path, item, f"a pole with negative real part (rad/s): {name} runs outside the loop, "
                                f"and a pole at {_fmt_root(p)} rad/s makes its output grow without bound")
             ok = False
+            reported.add(path)
         elif period_s is not None and abs(p) * period_s < MIN_POLE_PERIOD_PRODUCT:
             report(path, item, f"a pole with |p| >= {MIN_POLE_PERIOD_PRODUCT:g} / sampling.control_period_s = "
                                f"{MIN_POLE_PERIOD_PRODUCT / period_s:.6g} rad/s (slower poles are lost to the "
                                f"coefficients' resolution), or a longer sampling.control_period_s")
             ok = False
+            reported.add(path)
         elif period_s is not None and (decay := _decay_per_sample(p, period_s, method, prewarp_rad_s)) \
                 < MIN_DECAY_PER_SAMPLE:
             # |p| T can be large while Re(p) T is tiny: a lightly damped pair rings for 2 ln(1e15) / decay
@@ -131,6 +135,7 @@ def check_filter(name: str, tf: TF, table: Mapping | None, period_s: float | Non
                                f"impulse response the fixed-point bounds can sum; more damping, or a longer "
                                f"sampling.control_period_s")
             ok = False
+            reported.add(path)
     return ok
 
 

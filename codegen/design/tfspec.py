@@ -26,10 +26,6 @@ MAX_ORDER = 20
 _FORMS = "either num and den (descending powers of s) or gain, zeros and poles (rad/s)"
 
 
-def _is_num(v) -> bool:
-    return is_finite_number(v)
-
-
 def read_roots(r: Reader, key: str) -> list[complex] | None:
     """A list of roots: numbers (real) or [re, im] pairs (a conjugate pair each)."""
     expected = "a list of roots: numbers, or [re, im] pairs for complex pairs (rad/s)"
@@ -39,9 +35,9 @@ def read_roots(r: Reader, key: str) -> list[complex] | None:
         return None
     roots: list[complex] = []
     for i, item in enumerate(value):
-        if _is_num(item):
+        if is_finite_number(item):
             roots.append(complex(float(item), 0.0))
-        elif isinstance(item, list) and len(item) == 2 and all(_is_num(v) for v in item) and item[1] != 0:
+        elif isinstance(item, list) and len(item) == 2 and all(is_finite_number(v) for v in item) and item[1] != 0:
             roots.append(complex(float(item[0]), float(item[1])))
             roots.append(complex(float(item[0]), -float(item[1])))
         else:

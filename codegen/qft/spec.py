@@ -96,10 +96,6 @@ MAX_CHECK_WORK = 5_000_000             # check plants x check frequencies
 PARAMETER_MAGNITUDE = 1e6              # |min|, |max|, |nominal| of a [qft.plant] parameter
 
 
-def _is_num(v) -> bool:
-    return is_finite_number(v)
-
-
 # ------------------------------------------------------------------ the plant
 def _parse_parameter(r: Reader, name: str) -> Parameter | None:
     if not re.fullmatch(_IDENT, name) or keyword.iskeyword(name) or name in expressions.FUNCTIONS:
@@ -145,7 +141,7 @@ def _parse_coefficients(r: Reader, key: str, names: set[str]) -> list[tuple[str,
         return None
     out = []
     for i, item in enumerate(value):
-        if _is_num(item):
+        if is_finite_number(item):
             item_text = repr(float(item))
         elif isinstance(item, str):
             item_text = item
@@ -307,15 +303,9 @@ def _spec_tf_ok(r: Reader, key: str, tf: TF, w: np.ndarray, *, stable: bool) -> 
     response to follow, and a bound or weight beyond +-300 dB (the range of ``limit_db``) at a
     design frequency of the band only overflows the bounds' arithmetic.
     """
-    seen: set[str] = set()
-
-    def report(path, value, expected):
-        if path not in seen:   # a complex pair of the num/den form is one field: one line
-            seen.add(path)
-            r.problems.append(Problem(path, value, expected))
-
     if stable and not check_filter(r.field_path(key), tf, r.raw(key, default=None), None, integrator_ok=False,
-                                   report=report):
+                                   report=lambda path, value, expected: r.problems.append(
+                                       Problem(path, value, expected))):
         return False
     with np.errstate(all="ignore"):
         mag = np.abs(tf.freqresp(w))
@@ -379,9 +369,9 @@ def _parse_root_items(r: Reader, key: str, default: tuple, *, poles: bool) -> tu
     for i, item in enumerate(value):
         if isinstance(item, str) and item in _FREE_ITEMS:
             items.append(item)
-        elif _is_num(item):
+        elif is_finite_number(item):
             items.append(complex(float(item), 0.0))
-        elif isinstance(item, list) and len(item) == 2 and all(_is_num(v) for v in item) and item[1] != 0:
+        elif isinstance(item, list) and len(item) == 2 and all(is_finite_number(v) for v in item) and item[1] != 0:
             items.append(complex(float(item[0]), abs(float(item[1]))))
         else:
             r.problem(f"{key}[{i}]", item, '"real", "complex", a number or an [re, im] pair with im != 0 (rad/s)')
@@ -398,7 +388,7 @@ def _parse_structure(r: Reader, default: Structure) -> Structure | None:
     gain: float | None | bool = None
     if gain_v == "free":
         gain = None
-    elif _is_num(gain_v) and gain_v > 0:
+    elif is_finite_number(gain_v) and gain_v > 0:
         gain = float(gain_v)
     else:
         r.problem("gain", gain_v, '"free" or a number > 0')
