@@ -120,7 +120,7 @@ _BIGINT_MARK = "@@BIGINT@@"
 _RAW = {_NEST_MARK: "[" * 1000 + "1" + "]" * 1000, _BIGINT_MARK: "9" * 5000}
 
 
-def _mutations(rng: random.Random, doc, path, value) -> list[tuple[str, object]]:
+def _mutations(path, value) -> list[tuple[str, object]]:
     """Candidate (class, new document or raw-text marker) mutations of one field."""
     cands: list[tuple[str, object]] = []
     for v in _type_swaps(value):
@@ -167,7 +167,7 @@ def make_cases(count_per_design: int, seed: int = 11) -> list[dict]:
         # Every field class appears: walk the classes round-robin, a random field and value each.
         by_class: dict[str, list] = {}
         for path, value in fields:
-            for cls, new in _mutations(rng, base, path, value):
+            for cls, new in _mutations(path, value):
                 by_class.setdefault(cls, []).append((path, new))
         classes = sorted(by_class)
         for i in range(count_per_design):
