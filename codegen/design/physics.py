@@ -166,15 +166,20 @@ def _check_prefilter_dc(prefilter: TF, table: Mapping, report: Report) -> bool:
     return False
 
 
-def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
-    """The controller stabilizes the linearized pendulum at the nominal payload and the range's ends."""
-    from codegen.models import closed_loop_poles, linear_model
+def _payload_models(plant, report: Report) -> list | None:
+    """(label, linearized model) at the nominal payload and the payload range's ends; None when reported bad.
+
+    Built once for the loop and the integration checks. A model whose mass matrix is ill conditioned
+    (or that overflows) is one problem on ``plant.parameters``.
+    """
+    from codegen.models import linear_model
 
     cases = [("nominal payload", plant.parameters)]
     if plant.payload is not None:
         for mass in plant.payload.mass_range_kg:
             cases.append((f"payload {mass:g} kg",
                           plant.parameters.with_payload(mass, scale_inertia=plant.payload.inertia_scales_with_mass)))
+    models = []
     for label, params in cases:
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
@@ -182,10 +187,25 @@ def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
                 cond = float(np.linalg.cond(model.M))
                 if not math.isfinite(cond) or cond > 1e12:
                     raise np.linalg.LinAlgError(f"mass matrix condition number {cond:.3g}")
-                poles = closed_loop_poles(model, controller)
         except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError) as exc:
             report("plant.parameters", params.as_dict(),
                    f"parameters whose linearized model is well conditioned ({label}: {exc})")
+            return None
+        models.append((label, model))
+    return models
+
+
+def _check_pendulum_loop(models: list, controller: TF, report: Report) -> bool:
+    """The controller stabilizes the linearized pendulum at the nominal payload and the range's ends."""
+    from codegen.models import closed_loop_poles
+
+    for label, model in models:
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+                poles = closed_loop_poles(model, controller)
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError) as exc:
+            report("controller", controller.to_dict(),
+                   f"a controller whose loop with the linearized plant can be computed ({label}: {exc})")
             return False
         worst = max(poles, key=lambda z: z.real)
         if not worst.real < 0.0:
@@ -196,23 +216,12 @@ def _check_pendulum_loop(plant, controller: TF, report: Report) -> bool:
     return True
 
 
-def _check_integration(plant, period_s: float, simulation, report: Report) -> None:
+def _check_integration(models: list, period_s: float, simulation, report: Report) -> None:
     """RK4 at period / rk4_substeps must be stable on the plant's fastest pole (else the simulated plant diverges)."""
-    from codegen.models import linear_model
-
-    masses = [plant.parameters.mp] + (list(plant.payload.mass_range_kg) if plant.payload is not None else [])
     fastest = 0.0
-    for mass in masses:
-        params = plant.parameters if plant.payload is None else plant.parameters.with_payload(
-            mass, scale_inertia=plant.payload.inertia_scales_with_mass)
-        try:
-            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
-                model = linear_model(params, plant.variant)
-                if not np.linalg.cond(model.M) <= 1e12:
-                    return  # ill conditioned: the loop check reports it
-                poles = model.open_loop_poles()
-        except (np.linalg.LinAlgError, FloatingPointError, ValueError, OverflowError, ZeroDivisionError):
-            return          # reported by the loop check
+    for _, model in models:
+        with np.errstate(all="ignore"):
+            poles = model.open_loop_poles()
         fastest = max(fastest, float(np.max(np.abs(poles))) if poles.size else 0.0)
     need = math.ceil(fastest * period_s / RK4_STEP_LIMIT)
     if need > simulation.rk4_substeps:
@@ -231,7 +240,8 @@ def _check_template_loop(qft, controller: TF, report: Report) -> None:
         with np.errstate(all="ignore"):
             rs = robust_stability(qft, controller, samples)
     except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as exc:
-        # The parser checks the coefficients on a 3-point grid; the template's grid is finer.
+        # The interval proof of the [qft.plant] coefficients is over the reals; the template's float
+        # arithmetic can still fail on a plant of its grid.
         report("qft.plant", {"template_points": qft.template_points},
                f"coefficients that are finite on every plant of the template grid ({type(exc).__name__})")
         return
@@ -260,15 +270,14 @@ def check_physics(*, document: Mapping, report: Report, plant=None, controller: 
         pre_ok = check_filter("prefilter", prefilter, document.get("prefilter"), period,
                               integrator_ok=False, report=report, **how)
         filters_ok &= pre_ok and _check_prefilter_dc(prefilter, document["prefilter"], report)
-    plant_ok = True
-    if filters_ok and controller is not None:
+    models = _payload_models(plant, report) if plant is not None else None
+    if filters_ok and controller is not None and (plant is None or models is not None):
         # One problem for the controller: the template is checked once the pendulum's loop holds.
-        plant_ok = plant is None or _check_pendulum_loop(plant, controller, report)
-        if plant_ok and qft is not None:
+        if (models is None or _check_pendulum_loop(models, controller, report)) and qft is not None:
             _check_template_loop(qft, controller, report)
 
-    if simulation is not None and period is not None and plant is not None and plant_ok:
-        _check_integration(plant, period, simulation, report)
+    if simulation is not None and period is not None and models is not None:
+        _check_integration(models, period, simulation, report)
     if simulation is not None and period is not None:
         steps = simulation.duration_s / period
         if steps > MAX_SIMULATION_STEPS:
