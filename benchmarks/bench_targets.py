@@ -26,7 +26,7 @@ from pathlib import Path
 
 from codegen.design import load_design
 from codegen.emit.render import TARGETS
-from codegen.targets.controller import (
+from codegen.verify.cortex_m import (
     TARGET_MACHINES,
     measure_figures,
     measurement_trace,

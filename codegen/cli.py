@@ -14,7 +14,7 @@ import json
 import sys
 import warnings
 
-from codegen import __version__
+from codegen.version import __version__
 from codegen.errors import BuildError, DesignError, ToolchainError
 from codegen.fsfaults import fs_problem
 

@@ -22,7 +22,7 @@ import pytest
 from codegen.design import load_design_text
 from codegen.design.physics import MAX_SIMULATION_STEPS
 from codegen.errors import DesignError
-from codegen.qft import spec as qspec
+from codegen.design import qft_section as qspec
 
 LINE = re.compile(r"^(?P<path>[^:]+): (got .+|missing), expected .+$")
 MEMORY_CAP = 2 << 30          # bytes: the budget of README "Design-file limits"
@@ -276,7 +276,7 @@ def _explicit_shaper(n_modes: int, kind: str) -> str:
 
 
 def test_too_many_explicit_modes_are_one_line():
-    from codegen.shaper.spec import MAX_EXPLICIT_MODES
+    from codegen.design.shaper_section import MAX_EXPLICIT_MODES
 
     _one_problem(_explicit_shaper(MAX_EXPLICIT_MODES + 1, "zv"), "shaper.explicit_modes")
 

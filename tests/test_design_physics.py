@@ -151,7 +151,7 @@ FIELD_FORM = re.compile(r"^(\{[a-z_.\[\]()0-9 ]+\}|--target|[a-z_]+(\.[a-z_]+)*)
 def _build_error_literals() -> list[tuple[str, str]]:
     root = Path(__file__).resolve().parents[1] / "codegen"
     out = []
-    for folder in ("fixed", "emit"):
+    for folder in ("fixed", "tables", "emit"):
         for path in sorted((root / folder).glob("*.py")):
             for m in re.finditer(r"BuildError\(\s*f?\"([^\"]*)\"", path.read_text()):
                 out.append((f"{folder}/{path.name}", m.group(1)))
@@ -165,7 +165,7 @@ def test_every_build_error_raise_site_names_a_field(where, literal):
 
 def test_the_raise_sites_were_found():
     sites = [w for w, _ in _build_error_literals()]
-    assert sites.count("fixed/tables.py") >= 8 and sites.count("fixed/quantize.py") >= 4
+    assert sites.count("tables/fixed.py") >= 8 and sites.count("fixed/quantize.py") >= 4
 
 
 @pytest.mark.parametrize("base,old,new", [
@@ -175,7 +175,7 @@ def test_the_raise_sites_were_found():
     ("qft_example", None, None),
 ], ids=["position-resolution", "force-resolution", "headroom", "integrator"])
 def test_q15_refusals_are_in_field_form(base, old, new):
-    from codegen.fixed import fixed_tables
+    from codegen.tables.fixed import fixed_tables
 
     text = _text(base) if old is None else _sub(_text(base), old, new)
     if "position_resolution_m" in text:     # an encoder that resolves the finer position: 2.5e-7 m per count
@@ -331,7 +331,7 @@ def test_an_impulse_response_over_the_budget_in_the_build_is_one_line(monkeypatc
     # The file check keeps float poles inside the budget; a pole the quantization moves nearer to
     # |z| = 1 can still exceed it. Planted here with a 1000-sample budget.
     import codegen.fixed.ranges as ranges
-    from codegen.fixed import fixed_tables
+    from codegen.tables.fixed import fixed_tables
     from codegen.fixed.realize import impulse_l1
 
     monkeypatch.setattr(ranges, "impulse_l1", lambda num, den: impulse_l1(num, den, max_samples=1000))

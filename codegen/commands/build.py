@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, dict[str, bytes]]:
     from codegen import targets
-    from codegen.targets.controller import TARGET_MACHINES, adapter_files
+    from codegen.verify.cortex_m import TARGET_MACHINES, adapter_files
 
     out = {}
     adapter = {k: v.encode() for k, v in adapter_files(design, target).items()}
@@ -49,7 +49,7 @@ def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, 
 
 def _folders(args, design) -> tuple[Path, dict[str, Path]]:
     """The target folder and, with ``--baremetal``, {machine: image folder}."""
-    from codegen.targets.controller import TARGET_MACHINES
+    from codegen.verify.cortex_m import TARGET_MACHINES
 
     root = Path(args.out) / design.name
     machines = TARGET_MACHINES[args.target] if args.baremetal else ()

@@ -82,7 +82,7 @@ def _check_plot_path(path: str) -> None:
 
 
 def run(args, out) -> int:
-    from codegen.controllers import make_controller
+    from codegen.verify.controllers import make_controller
     from firmware_sim.harness import simulate
     from firmware_sim.scenarios import make_scenario
 

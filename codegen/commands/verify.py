@@ -42,7 +42,7 @@ def _check(args, design) -> None:
 
 
 def _host(args, design, out) -> int:
-    from codegen.controllers import c_controller_factory, make_controller
+    from codegen.verify.controllers import c_controller_factory, make_controller
     from codegen.verify.equivalence import run_equivalence
 
     make_c = c_controller_factory(design, args.target)
@@ -70,7 +70,7 @@ def _host(args, design, out) -> int:
 
 def _qemu(args, design, out) -> int:
     from codegen import targets
-    from codegen.targets.controller import TARGET_MACHINES, record_trace, replay_reference, run_on_target
+    from codegen.verify.cortex_m import TARGET_MACHINES, record_trace, replay_reference, run_on_target
 
     ok, why = targets.toolchain_available()
     if not ok:

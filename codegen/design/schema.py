@@ -231,7 +231,7 @@ class Design:
     shaper : object or None
         The shaper choice (:mod:`codegen.shaper`), when the file has a ``[shaper]`` table.
     fixed_point : object or None
-        Settings of the q31/q15 targets (:mod:`codegen.fixed.spec`); defaults when the table is absent.
+        Settings of the q31/q15 targets (:mod:`codegen.design.fixed_section`); defaults when the table is absent.
     """
 
     name: str
@@ -430,18 +430,18 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     qft = None
     qft_r = root.section("qft", required=False)
     if qft_r is not None:
-        from codegen.qft.spec import parse_qft
+        from codegen.design.qft_section import parse_qft
 
         qft = parse_qft(qft_r, plant=plant, plant_table=plant_r is not None)
 
     shaper = None
     shaper_r = root.section("shaper", required=False)
     if shaper_r is not None:
-        from codegen.shaper.spec import parse_shaper
+        from codegen.design.shaper_section import parse_shaper
 
         shaper = parse_shaper(shaper_r, sampling=sampling)
 
-    from codegen.fixed.spec import parse_fixed_point
+    from codegen.design.fixed_section import parse_fixed_point
 
     fixed_point = parse_fixed_point(root.section("fixed_point", required=False))
 

@@ -7,7 +7,7 @@ the templates substitute and loop. The context is written into the manifest.
 
 from __future__ import annotations
 
-from codegen import __version__
+from codegen.version import __version__
 from codegen.design import Design
 from codegen.emit.ctext import comment_text, source_label
 from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size

@@ -91,7 +91,7 @@ def render_context(design: Design, target: str, tables: ControllerTables | None 
 
         return float_context(design, tables, target)
     if target in ("q31", "q15"):
-        from codegen.fixed.context import fixed_render_context
+        from codegen.emit.fixed_context import fixed_render_context
 
         return fixed_render_context(design, target, tables)
     raise BuildError(f"--target: got {target!r}, expected one of {', '.join(TARGETS)}")

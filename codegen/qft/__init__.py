@@ -2,7 +2,7 @@
 
 The flow, each stage returning an immutable result (plots are methods)::
 
-    problem = design.qft                      # QftProblem, from the [qft] table (codegen.qft.spec)
+    problem = design.qft                      # QftProblem, from the [qft] table (codegen.design.qft_section)
     tpl = compute_templates(problem)          # templates over the parameter grid
     b = compute_bounds(problem)               # exact bounds per spec and their intersection; b.plot()
     chk = check_design(problem, G, F)         # dense check over every plant; chk.plot()

@@ -117,7 +117,7 @@ def plot_templates(templates, ax=None, frequencies=None, controller=None):
     ph = templates.phase_deg()
     nom_m, nom_p = db(templates.nominal), templates.nominal_phase_deg
     if controller is not None:
-        from codegen.qft.templates import continuous_phase_deg
+        from codegen.qft.phase import continuous_phase_deg
 
         Gw = controller.freqresp(w)
         mag = mag + db(Gw)[None, :]
@@ -161,7 +161,7 @@ def plot_bounds(bounds, ax=None, spec=None, frequencies=None, loop=None, *, nomi
     templates : bool
         With ``loop``, also draw the loop templates P G of every plant at the design frequencies.
     """
-    from codegen.qft.templates import continuous_phase_deg
+    from codegen.qft.phase import continuous_phase_deg
 
     fig, ax = _figure(ax)
     lo, hi = bounds.forbidden(spec)

@@ -4,7 +4,7 @@ A :class:`QftProblem` is what every stage of the QFT engine reads: the
 uncertain plant, the design frequencies, the specifications (each with its own
 band), the sensor H(s), and the options of the bound computation, the dense
 check and the automatic loop shaping. It is built by
-:func:`codegen.qft.spec.parse_qft` from a design file, or directly in Python.
+:func:`codegen.design.qft_section.parse_qft` from a design file, or directly in Python.
 
 Units: frequencies in rad/s, magnitudes in dB (20 log10), phases in degrees.
 """

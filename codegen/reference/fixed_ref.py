@@ -4,7 +4,7 @@ This is the specification the generated ``q31`` and ``q15`` C is checked
 against, bit for bit. Every value is a Python ``int`` (arbitrary precision:
 nothing wraps silently, unlike numpy's int64), and every operation is the
 one the C runtime (``templates/runtime/cg_q31.c``, ``cg_q15.c``) performs,
-in the same order, on the integers of :class:`~codegen.fixed.tables.FixedTables`.
+in the same order, on the integers of :class:`~codegen.tables.fixed.FixedTables`.
 ``>>`` on a Python int is floor division by a power of two, which is what the
 C helpers ``cg_asr32`` / ``cg_asr64`` compute for negative values too.
 
@@ -36,7 +36,7 @@ happen for inputs in range) sets NODE_SATURATED.
 from __future__ import annotations
 
 from codegen.fixed.interface import force_newtons, reference_code
-from codegen.fixed.tables import FIXED_STATUS_BITS, FixedTables
+from codegen.tables.fixed import FIXED_STATUS_BITS, FixedTables
 
 __all__ = ["FixedReference"]
 
@@ -129,7 +129,7 @@ class FixedReference:
     force_n : float
         The same in newtons (exact).
     status : int
-        Status bits of the last step (:data:`codegen.fixed.tables.FIXED_STATUS_BITS`).
+        Status bits of the last step (:data:`codegen.tables.fixed.FIXED_STATUS_BITS`).
     shaper_enabled : bool
     """
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from codegen.jsonsafe import clean_json  # noqa: F401  (re-exported for the report modules)
 
-__all__ = ["Figure", "clean_json", "fmt", "ratio"]
+__all__ = ["Figure", "clean_json", "fmt", "ratio", "staircase", "nichols_phase_deg"]
 
 
 @dataclass(frozen=True)
@@ -44,3 +44,17 @@ def ratio(a, b):
     if a is None or b is None or b == 0:
         return None
     return float(a) / float(b)
+
+
+def staircase(amplitudes, times, t) -> np.ndarray:
+    """The continuous shaper's response to a unit step at times ``t`` (s): sum of A_i over t_i <= t."""
+    a = np.asarray(amplitudes, dtype=float)
+    ti = np.asarray(times, dtype=float)
+    t = np.asarray(t, dtype=float)
+    return (a[None, :] * (ti[None, :] <= t[:, None] + 1e-12)).sum(axis=1)
+
+
+def nichols_phase_deg(values) -> np.ndarray:
+    """Phase of complex values in degrees, in (-360, 0] as a Nichols chart draws it."""
+    ph = np.degrees(np.angle(values))
+    return np.where(ph > 0.0, ph - 360.0, ph)

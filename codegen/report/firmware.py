@@ -13,7 +13,7 @@
   ``benchmarks/`` use (shorter runs): ns per step on the host timed inside C
   (:func:`codegen.verify.bench.host_step_cost`), the dense-shaper ratio, and
   instructions per step on the target's Cortex-M part under QEMU
-  (:func:`codegen.targets.controller.measure_figures`) when the ARM toolchain is
+  (:func:`codegen.verify.cortex_m.measure_figures`) when the ARM toolchain is
   installed; where a figure cannot be measured, the section says why.
 """
 
@@ -58,9 +58,7 @@ def _file_kind(name: str, ctx: dict) -> str:
 
 def benchmark_scripts() -> tuple[Path | None, list[dict]]:
     """The ``benchmarks/`` folder of the source checkout (None when installed) and its scripts."""
-    import codegen
-
-    folder = Path(codegen.__file__).resolve().parents[1] / "benchmarks"
+    folder = Path(__file__).resolve().parents[2] / "benchmarks"   # codegen/report/firmware.py -> checkout
     if not folder.is_dir():
         return None, []
     out = []
@@ -141,7 +139,7 @@ class FirmwareResult:
 
 def compute_firmware(design, sd, controllers, *, verify_duration_s: float) -> FirmwareResult:
     """Generate the target's files, count the work per step, run the shortened equivalence."""
-    from codegen.controllers import make_controller
+    from codegen.verify.controllers import make_controller
     from codegen.emit.render import generate
     from codegen.tables import controller_tables
     from codegen.verify.equivalence import run_equivalence
@@ -185,7 +183,7 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
     import tempfile
 
     from codegen import targets
-    from codegen.targets.controller import TARGET_MACHINES, measure_figures, measurement_trace, record_trace
+    from codegen.verify.cortex_m import TARGET_MACHINES, measure_figures, measurement_trace, record_trace
     from codegen.verify.bench import host_step_cost
 
     what = dict(WANTED_FIGURES)
@@ -211,7 +209,7 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
         with tempfile.TemporaryDirectory(prefix="report-qemu-") as tmp:
             fig = measure_figures(design, target, machine, "-O2", trace, Path(tmp))
         row["value"] = fig.instructions_per_step
-        row["source"] = (f"codegen.targets.controller.measure_figures: {machine} under QEMU -icount, -O2, mean over "
+        row["source"] = (f"codegen.verify.cortex_m.measure_figures: {machine} under QEMU -icount, -O2, mean over "
                          f"{qemu_steps:,} steps of a shaped square wave (instructions, not cycles; "
                          f"benchmarks/bench_targets.py)")
     out.append(row)

@@ -23,7 +23,7 @@ Values the paper reports appear only under keys named ``paper_reported``.
 
 from __future__ import annotations
 
-from codegen import __version__
+from codegen.version import __version__
 from codegen.report.common import clean_json, ratio
 from codegen.report.differences import differences
 from codegen.report.paper import PAPER_REPORTED

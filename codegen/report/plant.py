@@ -18,7 +18,7 @@ import numpy as np
 from codegen.models import closed_loop_poles, linear_model, lumped_mass_plant
 from codegen.models.closed_loop import Mode, modes_from_poles
 from codegen.models.pendulum import PARAMETER_UNITS, VARIANTS
-from codegen.report.common import Figure
+from codegen.report.common import Figure, nichols_phase_deg
 from codegen.report.paper import PUBLISHED_MODES
 
 __all__ = ["PlantResult", "compute_plant", "nichols_phase_deg", "TEMPLATE_FREQUENCIES_RAD_S"]
@@ -164,12 +164,6 @@ class PlantResult:
                    "Equivalent lumped mass and friction of the linearized true model against frequency, relative "
                    "to the nominal M and c; the shaded band is the template's box."),
         ]
-
-
-def nichols_phase_deg(values) -> np.ndarray:
-    """Phase of complex values in degrees, in (-360, 0] as a Nichols chart draws it."""
-    ph = np.degrees(np.angle(values))
-    return np.where(ph > 0.0, ph - 360.0, ph)
 
 
 def _variant_modes(params, variant: str, controller) -> VariantModes:

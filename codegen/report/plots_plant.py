@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.report.plant import nichols_phase_deg
+from codegen.report.common import nichols_phase_deg
 from codegen.report.plotting import new_figure, save
 
 __all__ = ["plot_template", "plot_equivalent_parameters"]

@@ -6,7 +6,7 @@ import numpy as np
 
 from codegen.report.paper import PUBLISHED_MODES
 from codegen.report.plotting import envelope, new_figure, save
-from codegen.report.shaper import staircase
+from codegen.report.common import staircase
 
 __all__ = ["plot_impulses", "plot_sensitivity", "plot_convolution"]
 

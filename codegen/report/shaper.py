@@ -12,18 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.report.common import Figure
+from codegen.report.common import Figure, staircase
 from codegen.report.paper import PUBLISHED_MODES, paper_reported
 
 __all__ = ["ShaperResult", "compute_shaper", "staircase"]
-
-
-def staircase(amplitudes, times, t) -> np.ndarray:
-    """The continuous shaper's response to a unit step at times ``t`` (s): sum of A_i over t_i <= t."""
-    a = np.asarray(amplitudes, dtype=float)
-    ti = np.asarray(times, dtype=float)
-    t = np.asarray(t, dtype=float)
-    return (a[None, :] * (ti[None, :] <= t[:, None] + 1e-12)).sum(axis=1)
+# staircase lives in common (plots_shaper needs it and this module imports plots_shaper)
 
 
 @dataclass

@@ -76,7 +76,7 @@ def write_report(report, out, force: bool = False, option: str | None = None) ->
     Files get the umask's modes. See :func:`check_out_dir` for which folders are
     accepted and what ``force`` does.
     """
-    from codegen.report.html import render_page
+    from codegen.report.html_page import render_page
     from codegen.report.metrics import report_metrics
 
     out = Path(out)

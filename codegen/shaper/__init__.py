@@ -10,7 +10,7 @@ The pipeline, each step a pure function returning an immutable value::
       -> payload robustness table                     robustness.py
 
 :func:`design_shaper` runs it for a design file's ``[shaper]`` table
-(:mod:`codegen.shaper.spec`); :func:`shaper_section` is its part of
+(:mod:`codegen.design.shaper_section`); :func:`shaper_section` is its part of
 ``codegen design --json``. Units: times in s, frequencies in rad/s,
 amplitudes and vibration dimensionless.
 """
@@ -25,7 +25,6 @@ from codegen.shaper.quantize import quantize_amplitudes
 from codegen.shaper.report import shaper_section
 from codegen.shaper.robustness import RobustnessTable, payload_robustness, robustness_table
 from codegen.shaper.sequence import ImpulseSequence
-from codegen.shaper.spec import ShaperSpec, parse_shaper
 from codegen.shaper.vibration import (InsensitivityBand, SensitivityCurve, damping_sensitivity,
                                       frequency_sensitivity, insensitivity_band, phasor, residual_vibration)
 
@@ -40,7 +39,6 @@ __all__ = [
     "shaper_section",
     "RobustnessTable", "payload_robustness", "robustness_table",
     "ImpulseSequence",
-    "ShaperSpec", "parse_shaper",
     "InsensitivityBand", "SensitivityCurve", "damping_sensitivity", "frequency_sensitivity",
     "insensitivity_band", "phasor", "residual_vibration",
 ]

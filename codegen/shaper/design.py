@@ -276,7 +276,7 @@ def design_shaper(design) -> ShaperDesign:
     Parameters
     ----------
     design : codegen.design.Design
-        With ``design.shaper`` set (a :class:`~codegen.shaper.spec.ShaperSpec`).
+        With ``design.shaper`` set (a :class:`~codegen.design.shaper_section.ShaperSpec`).
 
     Raises
     ------

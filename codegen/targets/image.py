@@ -53,6 +53,9 @@ OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os", "-Og")
 HARNESS_SOURCES = ("startup.S", "main.c")
 _FORBIDDEN = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-fassociative-math")
 ADAPTER_HEADER = "trace_adapter.h"
+# QEMU -icount shift of every run (qemu.py reads it; it is here because qemu.py imports this module):
+# the virtual clock advances 2**ICOUNT_SHIFT ns per instruction.
+ICOUNT_SHIFT = 8
 
 
 @dataclass(frozen=True)
@@ -267,7 +270,6 @@ def write_image_sources(target: str | Target, dest: str | os.PathLike, opt: str 
     for name in (*HARNESS_SOURCES, "sections.ld", machine.linker_script):
         shutil.copyfile(harness / name, out / name)
         written.append(out / name)
-    from codegen.targets.qemu import ICOUNT_SHIFT  # late: qemu imports this module
 
     join = " ".join
     cflags = join(MANDATORY_CFLAGS + (opt,))

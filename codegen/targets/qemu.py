@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.errors import ToolchainError
-from codegen.targets.image import Image
+from codegen.targets.image import ICOUNT_SHIFT, Image
 from codegen.targets.toolchain import tool
 
 __all__ = [
@@ -51,7 +51,6 @@ __all__ = [
     "measure_instructions",
 ]
 
-ICOUNT_SHIFT = 8
 TICKS_MAGIC = 0x4B434954
 TICKS_HEADER_WORDS = 16
 SYST_MASK = 0x00FFFFFF

@@ -1,7 +1,7 @@
 """Cost of a control step of the generated C on the host, against the paper's dense shaper.
 
 The inputs are those the controller saw in a recorded closed-loop run (the
-operator trace, shaped: :func:`codegen.targets.controller.record_trace`), in
+operator trace, shaped: :func:`codegen.verify.cortex_m.record_trace`), in
 the target's own type. Everything is timed inside C (clock_gettime around
 passes over the trace, best of five) in one process, so the figures are
 ratios measured in the same run:
@@ -25,7 +25,7 @@ import numpy as np
 from codegen.emit.layout import SIZES
 from codegen.emit.render import generate, render_context
 from codegen.tables import controller_tables
-from codegen.targets.controller import FIXED, STEP, adapter_files, dense_taps, measurement_trace, record_trace
+from codegen.verify.cortex_m import FIXED, STEP, adapter_files, dense_taps, measurement_trace, record_trace
 from codegen.verify.cmodule import load_generated
 
 __all__ = ["host_step_cost"]

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from codegen.controllers import make_controller
+from codegen.verify.controllers import make_controller
 from codegen.reference import FloatReference
 from codegen.tables import STATUS_BITS
 from codegen.verify.cmodule import CController, load_generated

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from codegen.fixed.cadapter import FixedCController
-from codegen.fixed.tables import FIXED_STATUS_BITS
+from codegen.verify.fixed_cmodule import FixedCController
+from codegen.tables.fixed import FIXED_STATUS_BITS
 from codegen.reference.fixed_ref import FixedReference
 
 from .conftest import FIXED, compile_fixed

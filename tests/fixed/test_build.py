@@ -12,7 +12,7 @@ from codegen.cli import main
 from codegen.design import load_design_text
 from codegen.emit.render import api_section, generate, render_context
 from codegen.errors import BuildError, DesignError
-from codegen.fixed.tables import fixed_tables
+from codegen.tables.fixed import fixed_tables
 
 from .conftest import FIXED
 from .designs import builtin_text, variant
@@ -162,7 +162,7 @@ def test_build_error_is_a_value_error():
 def test_a_build_that_quantization_destabilizes_fails(design, monkeypatch):
     """The decision of the stability re-check: a quantized loop radius >= 1 where float64's is < 1 fails."""
     import codegen.fixed.stability as stability
-    from codegen.fixed.context import check_quantized_loop
+    from codegen.emit.fixed_context import check_quantized_loop
 
     ft = fixed_tables(design, "q15")
     real = stability.stability_check(design, ft)

@@ -7,8 +7,8 @@ import json
 import pytest
 
 from codegen.cli import main
-from codegen.fixed.report import fixed_point_section, format_fixed_text
-from codegen.fixed.tables import fixed_tables
+from codegen.design_report.fixed_point import fixed_point_section, format_fixed_text
+from codegen.tables.fixed import fixed_tables
 
 
 @pytest.mark.parametrize("controller", ["reference", "c"])

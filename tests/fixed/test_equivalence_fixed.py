@@ -15,8 +15,8 @@ import os
 import pytest
 
 from codegen.emit.render import generate, render_context
-from codegen.fixed.cadapter import FixedCController
-from codegen.fixed.tables import fixed_tables
+from codegen.verify.fixed_cmodule import FixedCController
+from codegen.tables.fixed import fixed_tables
 from codegen.reference.fixed_ref import FixedReference
 from codegen.verify.cmodule import load_generated
 from codegen.verify.equivalence import compare_runs, equivalence_runs, run_equivalence

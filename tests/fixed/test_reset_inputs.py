@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from codegen.fixed.cadapter import FixedCController
-from codegen.fixed.tables import FIXED_STATUS_BITS
+from codegen.verify.fixed_cmodule import FixedCController
+from codegen.tables.fixed import FIXED_STATUS_BITS
 from codegen.reference.fixed_ref import FixedReference
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import Scenario

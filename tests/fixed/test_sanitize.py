@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from codegen.emit.render import generate, render_context
-from codegen.fixed.tables import fixed_tables
+from codegen.tables.fixed import fixed_tables
 from codegen.verify.equivalence import equivalence_runs
 from firmware_sim.harness import simulate
 

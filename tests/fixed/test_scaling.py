@@ -15,7 +15,7 @@ from codegen.discretize import Section
 from codegen.fixed.formats import QFormat, choose_format, to_fixed
 from codegen.fixed.ranges import cascade_bounds
 from codegen.fixed.realize import cascade_tf, fixed_realization, impulse_l1, split_section
-from codegen.fixed.tables import fixed_tables
+from codegen.tables.fixed import fixed_tables
 
 from .conftest import FIXED
 

@@ -100,11 +100,11 @@ def _fake_report(fail=False, png="x.png"):
 @pytest.fixture
 def fake_pages(monkeypatch):
     """The page and metrics of a report, without computing one: ``pages[0]`` is the next index.html."""
-    from codegen.report import html, metrics
+    from codegen.report import html_page, metrics
 
     pages = ["<html>old</html>"]
     monkeypatch.setattr(metrics, "report_metrics", lambda report, figures, timing: {"n": 1})
-    monkeypatch.setattr(html, "render_page", lambda m: pages[0])
+    monkeypatch.setattr(html_page, "render_page", lambda m: pages[0])
     return pages
 
 

@@ -10,7 +10,7 @@ from codegen.cli import main
 from codegen.design import load_design_text
 from codegen.errors import DesignError
 from codegen.shaper import design_shaper
-from codegen.shaper.spec import DEFAULT_CANDIDATES
+from codegen.design.shaper_section import DEFAULT_CANDIDATES
 
 
 def _with_shaper(builtin_toml: str, body: str) -> bytes:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from codegen import targets
-from codegen.targets.controller import (
+from codegen.verify.cortex_m import (
     TARGET_MACHINES,
     build_target_image,
     measure_figures,

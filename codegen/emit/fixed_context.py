@@ -1,19 +1,19 @@
 """The render context of a fixed-point target (q31, q15): plain data only.
 
 Every number the templates print is formatted here from the design's
-:class:`~codegen.fixed.tables.FixedTables`; the templates substitute and
+:class:`~codegen.tables.fixed.FixedTables`; the templates substitute and
 loop. The context is written into the manifest, so the formats, bounds and
 integers the C was rendered from are on record beside it.
 """
 
 from __future__ import annotations
 
-from codegen import __version__
+from codegen.version import __version__
 from codegen.design import Design
 from codegen.emit.ctext import comment_text, source_label
 from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_double, c_int
-from codegen.fixed.tables import FixedTables
+from codegen.tables.fixed import FixedTables
 
 __all__ = ["fixed_context", "fixed_render_context", "check_quantized_loop", "RUNTIME_VERSION", "RUNTIME_FIXED_VERSION",
            "C_STRUCT_SIZES"]
@@ -236,7 +236,7 @@ def check_quantized_loop(design: Design, ft: FixedTables) -> None:
 
 def fixed_render_context(design: Design, target: str, tables=None) -> dict:
     """Tables, the stability re-check (when the design has a plant), then the context."""
-    from codegen.fixed.tables import fixed_tables
+    from codegen.tables.fixed import fixed_tables
 
     ft = fixed_tables(design, target, tables)
     if design.plant is not None:

@@ -14,7 +14,7 @@ Fields (units in the names; defaults in brackets; the whole table is optional)::
 
 A design whose guaranteed ranges do not fit these settings fails at build
 time (:class:`~codegen.errors.BuildError`, one line naming the field and the
-numbers); the checks are made per target by :func:`codegen.fixed.fixed_tables`.
+numbers); the checks are made per target by :func:`codegen.tables.fixed.fixed_tables`.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ Keys (per target under ``targets.q31`` and ``targets.q15``; SI units):
 ``stability``
     :func:`codegen.fixed.stability.stability_check`.
 ``accuracy``
-    :func:`codegen.fixed.accuracy.accuracy_runs` (``runs``, ``summary``).
+    :func:`codegen.verify.accuracy.accuracy_runs` (``runs``, ``summary``).
 ``realization``
     Float biquads against the fixed-point first-order split
     (:func:`codegen.fixed.realize.realization_sensitivity`).
@@ -66,7 +66,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
     """The report of one target (see the module docstring)."""
     from codegen.fixed.realize import realization_sensitivity
     from codegen.fixed.stability import stability_check
-    from codegen.fixed.tables import fixed_tables
+    from codegen.tables.fixed import fixed_tables
 
     try:
         ft = fixed_tables(design, target)
@@ -91,7 +91,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
     if design.plant is not None:
         out["stability"] = stability_check(design, ft)
         if simulate:
-            from codegen.fixed.accuracy import accuracy_runs
+            from codegen.verify.accuracy import accuracy_runs
 
             acc = accuracy_runs(design, ft, float_runs)
             out["accuracy"] = {"runs": acc["runs"], "summary": acc["summary"]}
@@ -110,7 +110,7 @@ def _cached(design, key: str) -> dict:
 
 def fixed_point_section(design) -> dict:
     """``fixed_point``: the settings and both targets (cached per design within a process)."""
-    from codegen.fixed.spec import FixedPointSpec
+    from codegen.design.fixed_section import FixedPointSpec
 
     spec = design.fixed_point or FixedPointSpec()
     return {"spec": spec.to_dict(), "targets": _cached(design, design.sha256)}

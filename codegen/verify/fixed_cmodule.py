@@ -8,7 +8,7 @@ out), so the two can be compared bit for bit in the closed loop.
 from __future__ import annotations
 
 from codegen.fixed.interface import force_newtons, reference_code
-from codegen.fixed.tables import FixedTables
+from codegen.tables.fixed import FixedTables
 from codegen.verify.cmodule import CController, GeneratedModule
 
 __all__ = ["FixedCController"]

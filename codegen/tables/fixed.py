@@ -43,9 +43,9 @@ from codegen.fixed.formats import QFormat, choose_format, to_fixed
 from codegen.fixed.quantize import FixedSection, Scale, ShaperStageQ, choose_scale, quantize_section, quantize_stage
 from codegen.fixed.ranges import NodeBound, cascade_bounds
 from codegen.fixed.realize import IMPULSE_MAX_SAMPLES, MIN_DECAY_PER_SAMPLE, ImpulseBudgetError, fixed_realization
-from codegen.fixed.spec import FixedPointSpec
+from codegen.design.fixed_section import FixedPointSpec
 from codegen.fixed.targets import FIXED_TARGETS, FixedTarget
-from codegen.tables import ControllerTables, controller_tables
+from codegen.tables.controller import STATUS_BITS, ControllerTables, controller_tables
 
 __all__ = ["Node", "FixedShaper", "ErrorAlign", "FixedTables", "fixed_tables", "FIXED_STATUS_BITS"]
 
@@ -200,7 +200,6 @@ class FixedTables:
 
 
 # Status bits: the float targets' bits plus one that only fixed point can raise.
-from codegen.tables import STATUS_BITS  # noqa: E402
 
 FIXED_STATUS_BITS = {**STATUS_BITS, "NODE_SATURATED": 1 << 5}
 

@@ -19,7 +19,7 @@ def make_controller(design: Design, *, kind: str = "reference", target: str = "f
     """Build a controller object with the simulator's ``Controller`` shape."""
     if kind == "reference":
         if target in ("q31", "q15"):
-            from codegen.fixed.tables import fixed_tables
+            from codegen.tables.fixed import fixed_tables
             from codegen.reference.fixed_ref import FixedReference
 
             return FixedReference(fixed_tables(design, target))
@@ -41,8 +41,8 @@ def c_controller_factory(design: Design, target: str):
     flags = ("-fno-wrapv",) if target in ("q31", "q15") else ()
     gen = load_generated(generate(design, target, tables), render_context(design, target, tables), extra_flags=flags)
     if target in ("q31", "q15"):
-        from codegen.fixed.cadapter import FixedCController
-        from codegen.fixed.tables import fixed_tables
+        from codegen.verify.fixed_cmodule import FixedCController
+        from codegen.tables.fixed import fixed_tables
 
         ft = fixed_tables(design, target, tables)
         return lambda: FixedCController(gen, ft)

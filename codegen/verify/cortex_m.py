@@ -21,7 +21,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from codegen import __version__
+from codegen.version import __version__
 from codegen.design import Design
 from codegen.emit.literals import c_real
 from codegen.emit.render import generate, render_context
@@ -106,7 +106,7 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
 
     ``only``: record just the runs with these names (for example ``("square shaped",)``).
     """
-    from codegen.controllers import make_controller
+    from codegen.verify.controllers import make_controller
     from codegen.verify.equivalence import equivalence_runs
     from firmware_sim.harness import simulate
 
@@ -123,7 +123,7 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
         records = [(k, c, float(np.float32(r))) for k, c, r in records]
     elif target in FIXED:
         from codegen.fixed.interface import reference_code
-        from codegen.fixed.tables import fixed_tables
+        from codegen.tables.fixed import fixed_tables
 
         ft = fixed_tables(design, target)
         records = [(k, c, reference_code(ft, r) if k in (STEP, RESET) else 0) for k, c, r in records]
@@ -135,7 +135,7 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     tables = tables or controller_tables(design)
     fmt = struct.Struct(trace.out_format)
     if trace.target in FIXED:
-        from codegen.fixed.tables import fixed_tables
+        from codegen.tables.fixed import fixed_tables
         from codegen.reference.fixed_ref import FixedReference
 
         ref = FixedReference(fixed_tables(design, trace.target, tables))
@@ -172,7 +172,7 @@ def _dense_fixed(design: Design, target: str, base: dict) -> str:
     from dataclasses import replace
 
     from codegen.emit.literals import c_int
-    from codegen.fixed.tables import fixed_tables
+    from codegen.tables.fixed import fixed_tables
 
     sparse = replace(design, shaper=replace(design.shaper, structure="sparse"))
     ft = fixed_tables(sparse, target)
