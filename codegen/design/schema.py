@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
-from typing import Any
 
+from codegen.design.fixed_section import FixedPointSpec, parse_fixed_point
 from codegen.design.physics import check_physics
+from codegen.design.qft_section import parse_qft
 from codegen.design.reader import Reader
+from codegen.design.shaper_section import ShaperSpec, parse_shaper
 from codegen.design.tfspec import read_tf
 from codegen.errors import Problem
 from codegen.lti import TF
 from codegen.models.pendulum import PARAMETER_UNITS, VARIANTS, PendulumParameters
+from codegen.qft.problem import QftProblem
 
 __all__ = [
     "Design", "PlantSpec", "PayloadSpec", "SamplingSpec", "EncoderSpec", "ActuatorSpec",
@@ -226,11 +229,12 @@ class Design:
     controller, prefilter : TF or None
         G(s) and F(s); F defaults to 1 when a controller is given.
     sampling, encoder, actuator, simulation : the hardware and run settings.
-    qft : object or None
-        The QFT problem (:mod:`codegen.qft`), when the file has a ``[qft]`` table.
-    shaper : object or None
-        The shaper choice (:mod:`codegen.shaper`), when the file has a ``[shaper]`` table.
-    fixed_point : object or None
+    qft : QftProblem or None
+        The QFT problem (:class:`codegen.qft.QftProblem`), when the file has a ``[qft]`` table.
+    shaper : ShaperSpec or None
+        The shaper choice (:class:`codegen.design.shaper_section.ShaperSpec`), when the file has a
+        ``[shaper]`` table.
+    fixed_point : FixedPointSpec or None
         Settings of the q31/q15 targets (:mod:`codegen.design.fixed_section`); defaults when the table is absent.
     """
 
@@ -246,9 +250,9 @@ class Design:
     actuator: ActuatorSpec
     limits: LimitsSpec
     simulation: SimulationSpec
-    qft: Any = None
-    shaper: Any = None
-    fixed_point: Any = None
+    qft: QftProblem | None = None
+    shaper: ShaperSpec | None = None
+    fixed_point: FixedPointSpec | None = None
     document: dict = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -430,18 +434,12 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     qft = None
     qft_r = root.section("qft", required=False)
     if qft_r is not None:
-        from codegen.design.qft_section import parse_qft
-
         qft = parse_qft(qft_r, plant=plant, plant_table=plant_r is not None)
 
     shaper = None
     shaper_r = root.section("shaper", required=False)
     if shaper_r is not None:
-        from codegen.design.shaper_section import parse_shaper
-
         shaper = parse_shaper(shaper_r, sampling=sampling)
-
-    from codegen.design.fixed_section import parse_fixed_point
 
     fixed_point = parse_fixed_point(root.section("fixed_point", required=False))
 
