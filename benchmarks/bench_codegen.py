@@ -3,7 +3,7 @@ dense shift-register shaper.
 
 Run:  python benchmarks/bench_codegen.py [--steps 1000000] [--json]
 
-Timed inside C by :func:`codegen.verify.bench.host_step_cost` on the inputs of a
+Timed inside C by :func:`codegen.proof.bench.host_step_cost` on the inputs of a
 recorded closed-loop run (operator trace, shaped), best of five, all in one process:
 the figures are ratios measured in the same run. Rows: float32, float64, q31 and q15,
 for the design's shaper at the control period and at the paper's 10 ms, in the
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from codegen.design import load_design
 from codegen.emit.render import TARGETS, generate, render_context
-from codegen.verify.bench import host_step_cost
+from codegen.proof.bench import host_step_cost
 
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
 

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from codegen.verify.controllers import make_controller
+from codegen.proof.controllers import make_controller
 from codegen.design import load_design
 from firmware_sim.batch import simulate_batch
 from firmware_sim.harness import simulate

@@ -26,8 +26,8 @@ from pathlib import Path
 
 from codegen.design import load_design
 from codegen.emit.render import TARGETS
-from codegen.verify.cortex_m import (
-    TARGET_MACHINES,
+from codegen.numeric import numeric_target
+from codegen.proof.cortex_m import (
     measure_figures,
     measurement_trace,
     ram_bytes,
@@ -58,7 +58,7 @@ def main() -> None:
             for target in TARGETS:
                 trace = measurement_trace(record_trace(design, target, duration_s=max(12.0, args.steps / 1000 + 2),
                                                        only=("square shaped",)), steps=args.steps)
-                for machine in TARGET_MACHINES[target]:
+                for machine in numeric_target(target).parts:
                     for opt in ("-O2", "-Os"):
                         work = Path(tmp) / f"{period}-{target}-{machine}{opt}"
                         gen = measure_figures(design, target, machine, opt, trace, work / "g")

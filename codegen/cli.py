@@ -44,8 +44,23 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=command.HELP, description=command.HELP)
         _add_design_arg(p)
         command.add_arguments(p)
-        p.set_defaults(_run=command.run)
+        p.set_defaults(_run=command.run, _options=_option_names(p, getattr(command, "OPTION_FIELDS", {})))
     return parser
+
+
+def _option_names(p: argparse.ArgumentParser, extra: dict[str, str]) -> dict[str, str]:
+    """{library argument name: command-line flag} of one sub-command.
+
+    The library's errors name function arguments and design fields (``target: got 'q7', ...``);
+    the command line shows its own spelling of the arguments it passed (``--target: got ...``).
+    """
+    names = {a.dest: a.option_strings[-1] for a in p._actions if a.option_strings and a.dest != "help"}
+    return {**names, **extra}
+
+
+def _cli_line(line: str, options: dict[str, str]) -> str:
+    name, sep, rest = line.partition(": ")
+    return f"{options[name]}{sep}{rest}" if sep and name in options else line
 
 
 def _print_json(obj) -> None:
@@ -78,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         return _run_command(args)
     except (DesignError, BuildError) as exc:
         for line in exc.lines():
-            print(f"codegen {args.command}: {line}", file=sys.stderr)
+            print(f"codegen {args.command}: {_cli_line(line, args._options)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except ToolchainError as exc:
         print(f"codegen {args.command}: {exc}", file=sys.stderr)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TF", "tf2ss"]
+__all__ = ["TF", "tf2ss", "as_tf"]
 
 
 def _trim(coeffs) -> tuple[float, ...]:
@@ -128,3 +128,64 @@ def tf2ss(num, den):
     if num.ndim == 1 and np.any(num != 0.0):
         num = np.trim_zeros(num, "f")
     return scipy.signal.tf2ss(num, den)
+
+
+def as_tf(value, field: str = "transfer function") -> TF:
+    """A :class:`TF` from what a user has at hand.
+
+    Parameters
+    ----------
+    value : TF, control.TransferFunction, control.StateSpace, (num, den) or a number
+        A continuous-time single-input single-output system: python-control's objects (a state-space
+        model is converted with ``control.ss2tf``), a pair of coefficient sequences in descending powers
+        of s, or a static gain.
+    field : str
+        What to call ``value`` in the error (an argument or design-field name).
+
+    Raises
+    ------
+    codegen.errors.DesignError
+        ``field: got ..., expected ...`` for anything else (MIMO, discrete time, non-finite coefficients).
+
+    Examples
+    --------
+    >>> import control
+    >>> as_tf(control.tf([2.0], [1.0, 3.0]))
+    TF(num=(2.0,), den=(1.0, 3.0))
+    >>> as_tf(([1, 0], [1, 2, 1])).order
+    2
+    """
+    from codegen.errors import DesignError, Problem
+
+    expected = ("a continuous-time SISO system: a control.TransferFunction or control.StateSpace, "
+                "a (num, den) pair of coefficient lists, or a number")
+    if isinstance(value, TF):
+        return value
+    module = type(value).__module__ or ""
+    try:
+        if module.split(".")[0] == "control":
+            import control
+
+            if not isinstance(value, (control.TransferFunction, control.StateSpace)):
+                raise ValueError("not an LTI system")
+            if value.ninputs != 1 or value.noutputs != 1:
+                raise DesignError(Problem(field, f"a {value.noutputs}x{value.ninputs} system", expected))
+            if not control.isctime(value):
+                raise DesignError(Problem(field, f"a discrete-time system (dt = {value.dt})", expected))
+            tf = control.ss2tf(value) if isinstance(value, control.StateSpace) else value
+            num, den = tf.num[0][0], tf.den[0][0]
+        elif isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+            num, den = [float(value)], [1.0]
+        elif isinstance(value, (tuple, list)) and len(value) == 2:
+            num, den = value
+        else:
+            raise ValueError("unsupported")
+        num = [float(c) for c in np.atleast_1d(np.asarray(num, dtype=float))]
+        den = [float(c) for c in np.atleast_1d(np.asarray(den, dtype=float))]
+    except DesignError:
+        raise
+    except (ValueError, TypeError):
+        raise DesignError(Problem(field, value, expected)) from None
+    if not (all(np.isfinite(num)) and all(np.isfinite(den))) or not any(den):
+        raise DesignError(Problem(field, {"num": num, "den": den}, "finite coefficients and a nonzero denominator"))
+    return TF(tuple(num), tuple(den))

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.signal
 
 from codegen.design import Design
-from codegen.discretize import DiscreteSystem
+from codegen.discrete import DiscreteSystem
 from codegen.lti import tf2ss
 from codegen.models import linear_model, lumped_mass_plant
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from codegen.discretize import discretize
+from codegen.discrete import discretize
 from codegen.lti import TF
 
 PAPER_G = TF.from_zpk([-1.616], [-17.46, -29.17], 1955.8085)

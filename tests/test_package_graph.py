@@ -22,9 +22,9 @@ PACKAGES = ("codegen", "firmware_sim")
 # pairs in SAME_LAYER_EDGES.
 LAYERS: list[tuple[str, ...]] = [
     # foundations: no knowledge of plants, design files or C
-    ("codegen.version", "codegen.errors", "codegen.jsonsafe", "codegen.expr", "codegen.lti",
-     "codegen.resources", "codegen.numeric"),
-    ("codegen.fsfaults", "codegen.uncertain", "codegen.discretize"),
+    ("codegen.version", "codegen.errors", "codegen.jsonsafe", "codegen.expr", "codegen.resources"),
+    ("codegen.fsfaults", "codegen.lti", "codegen.numeric"),
+    ("codegen.uncertain", "codegen.discrete"),
     ("codegen.cbuild",),
     ("codegen.models",),                                  # plant models
     ("codegen.qft", "codegen.shaper", "codegen.fixed"),   # engines: know no file format, no report
@@ -34,9 +34,9 @@ LAYERS: list[tuple[str, ...]] = [
     ("firmware_sim",),                                    # the nonlinear plant and the closed loop
     ("codegen.emit",),                                    # C text
     ("codegen.targets",),                                 # toolchains and Cortex-M parts (no design)
-    ("codegen.verify",),                                  # C compiled and proved against the references
+    ("codegen.proof",),                                  # C compiled and proved against the references
     ("codegen.synthesis",),                               # the QFT engine's G and F for a design (cached)
-    ("codegen.design_report", "codegen.report"),          # what `design --json` and `report` print
+    ("codegen.review", "codegen.report"),                # what `design --json` and `report` print
     ("codegen.api",),                                     # the Python API
     ("codegen.commands",),                                # the CLI's sub-commands
     ("codegen.cli", "codegen"),                           # the console script; `import codegen`
@@ -171,6 +171,6 @@ def test_targets_is_pure_toolchain_code(pure):
 def test_graph_reads_the_imports():
     """The edges are really read: known downward dependencies are among them."""
     pairs = {(a, b) for a, b, _ in edges()}
-    for pair in [("codegen.verify", "codegen.emit"), ("codegen.emit", "codegen.tables"),
+    for pair in [("codegen.proof", "codegen.emit"), ("codegen.emit", "codegen.tables"),
                  ("codegen.design", "codegen.qft"), ("firmware_sim", "codegen.reference")]:
         assert pair in pairs

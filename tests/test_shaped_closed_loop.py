@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from codegen.verify.controllers import make_controller
+from codegen.proof.controllers import make_controller
 from codegen.design import load_design_text
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario

@@ -12,7 +12,7 @@ import scipy.integrate
 import scipy.signal
 import sympy
 
-from codegen.verify.controllers import make_controller
+from codegen.proof.controllers import make_controller
 from codegen.models import PendulumParameters, linear_model
 from codegen.models.eq6 import printed_equations
 from codegen.models.pendulum import symbols

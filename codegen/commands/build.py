@@ -15,8 +15,10 @@ from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
-from codegen.emit.render import TARGETS, generate
+from codegen.emit.render import generate
 from codegen.emit.writer import check_destination, read_tree, write_tree
+from codegen.numeric import TARGET_NAMES as TARGETS
+from codegen.numeric import numeric_target
 
 HELP = "emit the generated C of a design for a target into OUT/<design>/<target>/ (atomic, reproducible)"
 
@@ -35,11 +37,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, dict[str, bytes]]:
     from codegen import targets
-    from codegen.verify.cortex_m import TARGET_MACHINES, adapter_files
+    from codegen.proof.cortex_m import adapter_files
 
     out = {}
     adapter = {k: v.encode() for k, v in adapter_files(design, target).items()}
-    for machine in TARGET_MACHINES[target]:
+    for machine in numeric_target(target).parts:
         with tempfile.TemporaryDirectory() as tmp:
             targets.write_image_sources(machine, tmp)
             harness = read_tree(Path(tmp))
@@ -49,10 +51,8 @@ def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, 
 
 def _folders(args, design) -> tuple[Path, dict[str, Path]]:
     """The target folder and, with ``--baremetal``, {machine: image folder}."""
-    from codegen.verify.cortex_m import TARGET_MACHINES
-
     root = Path(args.out) / design.name
-    machines = TARGET_MACHINES[args.target] if args.baremetal else ()
+    machines = numeric_target(args.target).parts if args.baremetal else ()
     return root / args.target, {m: root / f"{args.target}-baremetal" / m for m in machines}
 
 

@@ -12,8 +12,9 @@ from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
-from codegen.emit.render import TARGETS, generate
+from codegen.emit.render import generate
 from codegen.emit.writer import read_tree, with_manifest
+from codegen.numeric import TARGET_NAMES as TARGETS
 
 HELP = "regenerate every target of the design and diff against the committed generated/ folder"
 

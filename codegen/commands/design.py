@@ -6,7 +6,7 @@ import argparse
 import os
 
 from codegen.design import load_design
-from codegen.design_report import design_report, format_text
+from codegen.review import design_report, format_text
 from codegen.errors import DesignError, Problem
 
 HELP = "report on a design: linearized plant, QFT checks, closed-loop modes, shaper"

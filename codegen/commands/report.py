@@ -11,7 +11,10 @@ from codegen.design import load_design
 
 HELP = "write the design report: a static page with the paper's figures recomputed, and metrics.json"
 
-TARGETS = ("float32", "float64")
+from codegen.numeric import FLOAT_TARGET_NAMES as TARGETS   # the float C drives the report loop
+
+# ReportOptions fields as the command line spells them (the library names fields, the CLI its flags)
+OPTION_FIELDS = {"verify_duration_s": "--verify-duration"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -6,13 +6,14 @@ import argparse
 import math
 import os
 
+from codegen.numeric import TARGET_NAMES
 from codegen.design import load_design
 from codegen.design.physics import MAX_SIMULATION_STEPS
 from codegen.errors import DesignError, Problem
 
 HELP = "run the closed loop on the nonlinear plant and print settling time, overshoot, force, acceleration"
 
-TARGETS = ("float64", "float32", "q31", "q15")
+TARGETS = TARGET_NAMES
 CONTROLLERS = ("reference", "c")
 
 
@@ -82,7 +83,7 @@ def _check_plot_path(path: str) -> None:
 
 
 def run(args, out) -> int:
-    from codegen.verify.controllers import make_controller
+    from codegen.proof.controllers import make_controller
     from firmware_sim.harness import simulate
     from firmware_sim.scenarios import make_scenario
 

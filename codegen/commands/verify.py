@@ -15,7 +15,8 @@ import tempfile
 from pathlib import Path
 
 from codegen.design import load_design
-from codegen.emit.render import TARGETS
+from codegen.numeric import TARGET_NAMES as TARGETS
+from codegen.numeric import numeric_target
 from codegen.errors import DesignError, Problem, ToolchainError
 
 HELP = "build the generated C and compare it bit for bit with the Python reference in closed loop (host or qemu)"
@@ -42,8 +43,8 @@ def _check(args, design) -> None:
 
 
 def _host(args, design, out) -> int:
-    from codegen.verify.controllers import c_controller_factory, make_controller
-    from codegen.verify.equivalence import run_equivalence
+    from codegen.proof.controllers import c_controller_factory, make_controller
+    from codegen.proof.equivalence import run_equivalence
 
     make_c = c_controller_factory(design, args.target)
 
@@ -70,7 +71,7 @@ def _host(args, design, out) -> int:
 
 def _qemu(args, design, out) -> int:
     from codegen import targets
-    from codegen.verify.cortex_m import TARGET_MACHINES, record_trace, replay_reference, run_on_target
+    from codegen.proof.cortex_m import record_trace, replay_reference, run_on_target
 
     ok, why = targets.toolchain_available()
     if not ok:
@@ -83,7 +84,7 @@ def _qemu(args, design, out) -> int:
               f"{trace.steps} steps; replayed on the emulated target and on its host twin")
     runs = []
     with tempfile.TemporaryDirectory(prefix="codegen-qemu-") as tmp:
-        for machine in TARGET_MACHINES[args.target]:
+        for machine in numeric_target(args.target).parts:
             for opt in opts:
                 r = run_on_target(design, args.target, machine, opt, trace, expected, Path(tmp) / f"{machine}{opt}")
                 runs.append(r)

@@ -3,6 +3,7 @@
 >>> from codegen.design import load_design
 >>> d = load_design()            # the paper's pendulum design
 >>> d.controller.num             # G(s) numerator, descending powers of s
+(1955.8085, 3160.5865360000003)
 """
 
 from __future__ import annotations

@@ -133,7 +133,7 @@ def _const_table_bytes(ft: FixedTables, shaper: dict | None, n_scalars: int) -> 
 def fixed_context(design: Design, ft: FixedTables) -> dict:
     """Everything the fixed-point templates render, as strings, ints and lists."""
     t = ft.target
-    sfx = t.name
+    sfx = t.suffix
     d = t.data_t
     prefix = design.name
     fields = _state_fields(ft)
@@ -161,13 +161,13 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
     else:
         shaper_doc = " *   3. (this design has no input shaper)"
     files = {"h": f"{prefix}_{sfx}.h", "c": f"{prefix}_{sfx}.c"}
-    runtime = f"cg_{sfx}.c"
+    runtime = t.runtime
     c_files = [files["c"], "cg_encoder.c", runtime]
     cs = ft.count_scale
     feedback = "with first-order error feedback (the residue r carries)" if ft.spec.error_feedback \
         else "rounded half up (no error feedback)"
     ctx = {
-        "family": "fixed", "prefix": prefix, "sfx": sfx, "target": sfx, "dtype": d, "acc_type": t.acc_t,
+        "family": t.family, "prefix": prefix, "sfx": sfx, "target": t.name, "dtype": d, "acc_type": t.acc_t,
         "word_bits": t.word_bits, "acc_bits": t.acc_bits,
         "macro": macro, "guard": f"{macro}_H",
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,

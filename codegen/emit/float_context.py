@@ -12,16 +12,13 @@ from codegen.design import Design
 from codegen.emit.ctext import comment_text, source_label
 from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_real
+from codegen.numeric import numeric_target
 from codegen.tables import ControllerTables
 
-__all__ = ["FLOAT_TARGETS", "float_context", "RUNTIME_VERSION"]
+__all__ = ["float_context", "RUNTIME_VERSION"]
 
 RUNTIME_VERSION = 1
 
-FLOAT_TARGETS = {
-    "float32": {"ctype": "float", "sfx": "f32", "ieee": "binary32", "runtime": "cg_f32.c"},
-    "float64": {"ctype": "double", "sfx": "f64", "ieee": "binary64", "runtime": "cg_f64.c"},
-}
 
 
 def _flatten(rows):
@@ -76,8 +73,8 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
 
 def float_context(design: Design, tables: ControllerTables, target: str) -> dict:
     """Everything the float templates render, as strings, ints and lists."""
-    spec = FLOAT_TARGETS[target]
-    ctype, sfx = spec["ctype"], spec["sfx"]
+    spec = numeric_target(target, "target", family="float")
+    ctype, sfx = spec.c_type, spec.suffix
     prefix = design.name
     fields = _state_fields(tables, ctype)
     state_bytes = struct_size(fields)
@@ -104,12 +101,12 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
     else:
         shaper_doc = " *   3. (this design has no input shaper)"
     files = {"h": f"{prefix}_{sfx}.h", "c": f"{prefix}_{sfx}.c"}
-    c_files = [files["c"], "cg_encoder.c", spec["runtime"]]
+    c_files = [files["c"], "cg_encoder.c", spec.runtime]
     return {
-        "prefix": prefix, "sfx": sfx, "ctype": ctype, "target": target, "ieee": spec["ieee"],
+        "prefix": prefix, "sfx": sfx, "ctype": ctype, "target": target, "ieee": spec.ieee,
         "macro": f"{prefix}_{sfx}".upper(), "guard": f"{prefix}_{sfx}_H".upper(),
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
-        "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", spec["runtime"],
+        "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", spec.runtime,
                           "cg_float_kernels.inc"],
         "description": comment_text(design.description) or design.name,
         "generator_version": __version__, "design_source": comment_text(source_label(design.source)),

@@ -25,13 +25,13 @@ import jinja2
 from codegen.design import Design
 from codegen.emit.ctext import source_label
 from codegen.emit.literals import fit_int
-from codegen.errors import BuildError
+from codegen.numeric import TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
 __all__ = ["generate", "TARGETS", "api_section", "render_context"]
 
-TARGETS = ("float32", "float64", "q31", "q15")
+TARGETS = TARGET_NAMES  # every numeric target (codegen.numeric), in registry order
 API_BEGIN = "/* BEGIN API"
 API_END = "/* END API */"
 
@@ -85,16 +85,15 @@ def _env() -> jinja2.Environment:
 
 def render_context(design: Design, target: str, tables: ControllerTables | None = None) -> dict:
     """The plain-data context the target's templates render."""
+    t = numeric_target(target, "target")
     tables = tables or controller_tables(design)
-    if target in ("float32", "float64"):
-        from codegen.emit.float_context import float_context
-
-        return float_context(design, tables, target)
-    if target in ("q31", "q15"):
+    if t.fixed:
         from codegen.emit.fixed_context import fixed_render_context
 
-        return fixed_render_context(design, target, tables)
-    raise BuildError(f"--target: got {target!r}, expected one of {', '.join(TARGETS)}")
+        return fixed_render_context(design, t.name, tables)
+    from codegen.emit.float_context import float_context
+
+    return float_context(design, tables, t.name)
 
 
 def api_section(header: str) -> str:

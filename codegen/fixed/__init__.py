@@ -17,15 +17,13 @@ What uses it, one layer up each:
   resolutions, post-shift limit, error feedback);
 * :mod:`codegen.tables.fixed`: :func:`~codegen.tables.fixed.fixed_tables`, every integer of a target;
 * :mod:`codegen.emit.fixed_context`: the render context (and the stability re-check at build time);
-* :mod:`codegen.verify.accuracy`: closed-loop cost against float64, measured node peaks;
-* :mod:`codegen.verify.fixed_cmodule`: the compiled block as a simulator ``Controller``;
-* :mod:`codegen.design_report.fixed_point`: the ``fixed_point`` key of ``codegen design --json``.
+* :mod:`codegen.proof.accuracy`: closed-loop cost against float64, measured node peaks;
+* :mod:`codegen.proof.fixed_cmodule`: the compiled block as a simulator ``Controller``;
+* :mod:`codegen.review.fixed_point`: the ``fixed_point`` key of ``codegen design --json``.
 
 The Python reference is :class:`codegen.reference.fixed_ref.FixedReference`; the C runtime is
 ``templates/runtime/cg_q31.c``, ``cg_q15.c`` and the fixed-point section of ``cg_runtime.h``.
 """
 
 from codegen.fixed.formats import QFormat, to_fixed
-from codegen.fixed.targets import FIXED_TARGETS
-
-__all__ = ["QFormat", "to_fixed", "FIXED_TARGETS"]
+__all__ = ["QFormat", "to_fixed"]

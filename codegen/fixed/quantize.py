@@ -20,10 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from codegen.discretize import Section
+from codegen.discrete import Section
 from codegen.errors import BuildError
 from codegen.fixed.formats import to_fixed
-from codegen.fixed.targets import FixedTarget
+from codegen.numeric import NumericTarget as FixedTarget  # a fixed-family entry of the registry
 
 __all__ = ["Scale", "FixedSection", "ShaperStageQ", "quantize_section", "choose_scale", "quantize_stage",
            "post_shift_needed"]

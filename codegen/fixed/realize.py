@@ -1,6 +1,6 @@
 """The section cascade the fixed-point targets run: real poles in first-order sections.
 
-The float targets run the cascade of :func:`codegen.discretize.discretize`
+The float targets run the cascade of :func:`codegen.discrete.discretize`
 (``scipy.signal.tf2sos``, nearest pairing): one biquad per pole pair. A
 biquad whose two poles are real and close to z = 1 is the classic bad case
 of fixed point: its denominator ``1 - a1 - a2`` (the distance of the poles
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.discretize import Section
+from codegen.discrete import Section
 
 __all__ = ["fixed_realization", "split_section", "cascade_tf", "impulse_l1", "realization_sensitivity",
            "ImpulseBudgetError", "IMPULSE_TOL", "IMPULSE_MAX_SAMPLES", "MIN_DECAY_PER_SAMPLE"]

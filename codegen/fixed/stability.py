@@ -15,7 +15,7 @@ The loop is stable when every closed-loop pole is inside the unit circle;
 the figure of merit is the largest pole radius (-), reported for the float64
 controller and the quantized one. The rounding nonlinearity itself (limit
 cycles) is not a linear property; the closed-loop runs of
-:mod:`codegen.verify.accuracy` measure its effect.
+:mod:`codegen.proof.accuracy` measure its effect.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from codegen.discretize import Section
+from codegen.discrete import Section
 from codegen.fixed.realize import cascade_tf
 from codegen.lti import tf2ss
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 from codegen.qft.margins import LoopMargins, implied_margins, loop_margins
 from codegen.qft.problem import QftProblem, Spec, db
 from codegen.qft.specs import closed_loop_response
@@ -254,9 +254,9 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
     Parameters
     ----------
     problem : QftProblem
-    G : TF
-        Controller G(s).
-    F : TF, optional
+    G : TF or control.TransferFunction
+        Controller G(s) (anything :func:`codegen.lti.as_tf` takes).
+    F : TF or control.TransferFunction, optional
         Prefilter F(s); default 1.
     frequencies : array_like, optional
         Check grid (rad/s); default :func:`dense_frequencies`.
@@ -267,7 +267,9 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
     -------
     CheckReport
     """
-    F = TF.gain(1.0) if F is None else F
+    G = as_tf(G, "G")
+    G = as_tf(G, "G")
+    F = TF.gain(1.0) if F is None else as_tf(F, "F")
     w = dense_frequencies(problem) if frequencies is None else np.asarray(frequencies, dtype=float)
     samples = problem.check_grid() if samples is None else np.atleast_2d(samples)
     names = problem.plant.names

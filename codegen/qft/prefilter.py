@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
 from codegen.qft.specs import closed_loop_response
@@ -84,6 +84,7 @@ def design_prefilter(problem: QftProblem, G: TF, *, structure: Structure | None 
     -------
     PrefilterResult
     """
+    G = as_tf(G, "G")
     from codegen.qft.check import dense_frequencies
 
     spec = problem.spec("tracking")

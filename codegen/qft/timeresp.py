@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 from codegen.qft.problem import QftProblem
 from codegen.qft.specs import closed_loop_tf
 
@@ -150,6 +150,8 @@ def time_responses(problem: QftProblem, G: TF, F: TF | None = None, *, duration_
     samples : ndarray, optional
         Plants (default the check grid).
     """
+    G = as_tf(G, "G")
+    F = None if F is None else as_tf(F, "F")
     F = TF.gain(1.0) if F is None else F
     samples = problem.check_grid() if samples is None else samples
     spec = problem.spec("tracking")

@@ -4,16 +4,16 @@
   ``codegen build`` writes) and its ``manifest.json`` (RAM of the state struct,
   const table bytes).
 * The equivalence verdict is a *shortened* run of
-  :func:`codegen.verify.equivalence.run_equivalence` made by this report (every
+  :func:`codegen.proof.equivalence.run_equivalence` made by this report (every
   scenario of ``codegen verify``, each run ``verify_duration_s`` long instead of
   60 s): steps compared and mismatches, compiled C against the Python reference
   of the target.
 * The per-step cost: the work per step counted from the tables (shaper taps,
   biquad sections), measured by this report with the functions the scripts in
   ``benchmarks/`` use (shorter runs): ns per step on the host timed inside C
-  (:func:`codegen.verify.bench.host_step_cost`), the dense-shaper ratio, and
+  (:func:`codegen.proof.bench.host_step_cost`), the dense-shaper ratio, and
   instructions per step on the target's Cortex-M part under QEMU
-  (:func:`codegen.verify.cortex_m.measure_figures`) when the ARM toolchain is
+  (:func:`codegen.proof.cortex_m.measure_figures`) when the ARM toolchain is
   installed; where a figure cannot be measured, the section says why.
 """
 
@@ -24,6 +24,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from codegen.numeric import FLOAT_TARGET_NAMES, numeric_target
 from codegen.report.common import Figure
 from codegen.report.paper import paper_reported
 
@@ -139,10 +140,10 @@ class FirmwareResult:
 
 def compute_firmware(design, sd, controllers, *, verify_duration_s: float) -> FirmwareResult:
     """Generate the target's files, count the work per step, run the shortened equivalence."""
-    from codegen.verify.controllers import make_controller
+    from codegen.proof.controllers import make_controller
     from codegen.emit.render import generate
     from codegen.tables import controller_tables
-    from codegen.verify.equivalence import run_equivalence
+    from codegen.proof.equivalence import run_equivalence
 
     target = controllers.target
     tables = controller_tables(design)
@@ -151,7 +152,7 @@ def compute_firmware(design, sd, controllers, *, verify_duration_s: float) -> Fi
     ctx = manifest["context"]
     rows = [{"name": n, "bytes": len(b), "sha256": hashlib.sha256(b).hexdigest(), "kind": _file_kind(n, ctx)}
             for n, b in sorted(files.items())]
-    word = 4 if target == "float32" else 8
+    word = numeric_target(target, "target").word_bits // 8    # bytes per delay-line sample
     sh = tables.shaper
     work = {
         "prefilter_sections": len(tables.prefilter.sections),
@@ -183,12 +184,12 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
     import tempfile
 
     from codegen import targets
-    from codegen.verify.cortex_m import TARGET_MACHINES, measure_figures, measurement_trace, record_trace
-    from codegen.verify.bench import host_step_cost
+    from codegen.proof.cortex_m import measure_figures, measurement_trace, record_trace
+    from codegen.proof.bench import host_step_cost
 
     what = dict(WANTED_FIGURES)
-    host = {t: host_step_cost(design, t, host_steps) for t in ("float32", "float64")}
-    src = f"codegen.verify.bench.host_step_cost: {host_steps:,} steps timed inside C, best of 5 (benchmarks/bench_codegen.py)"
+    host = {t: host_step_cost(design, t, host_steps) for t in FLOAT_TARGET_NAMES}
+    src = f"codegen.proof.bench.host_step_cost: {host_steps:,} steps timed inside C, best of 5 (benchmarks/bench_codegen.py)"
     out = [
         {"figure": "c_step_ns_float32", "what": what["c_step_ns_float32"],
          "value": host["float32"]["generated_ns_per_step"], "reason": "", "source": src},
@@ -202,14 +203,14 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
     row = {"figure": "cortex_m_instructions", "what": what["cortex_m_instructions"], "value": None,
            "reason": why if not ok else "", "source": ""}
     if ok:
-        machine = TARGET_MACHINES[target][0]
+        machine = numeric_target(target, "target").parts[0]
         run = "square shaped" if design.shaper is not None else "square unshaped"
         trace = measurement_trace(record_trace(design, target, duration_s=max(4.0, qemu_steps / 1000 + 2),
                                                only=(run,)), run=run, steps=qemu_steps)
         with tempfile.TemporaryDirectory(prefix="report-qemu-") as tmp:
             fig = measure_figures(design, target, machine, "-O2", trace, Path(tmp))
         row["value"] = fig.instructions_per_step
-        row["source"] = (f"codegen.verify.cortex_m.measure_figures: {machine} under QEMU -icount, -O2, mean over "
+        row["source"] = (f"codegen.proof.cortex_m.measure_figures: {machine} under QEMU -icount, -O2, mean over "
                          f"{qemu_steps:,} steps of a shaped square wave (instructions, not cycles; "
                          f"benchmarks/bench_targets.py)")
     out.append(row)

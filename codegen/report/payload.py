@@ -153,7 +153,7 @@ class PayloadResult:
 def compute_payload(design, sd, controllers, *, unshaped_settling_s, samples: int, seed: int, workers: int,
                     stream=None) -> PayloadResult:
     """The section; ``controllers`` a ControllerCache (target of the sweep), progress of the Monte Carlo on ``stream``."""
-    from codegen.verify.controllers import make_controller
+    from codegen.proof.controllers import make_controller
     from codegen.report.montecarlo import run_monte_carlo
     from codegen.shaper import shaper
     from codegen.shaper.robustness import robustness_table

@@ -64,7 +64,7 @@ class ControllerCache:
 
     def factory(self, design):
         """A function returning fresh compiled controllers of ``design``."""
-        from codegen.verify.controllers import c_controller_factory
+        from codegen.proof.controllers import c_controller_factory
 
         key = design.sha256
         if key not in self._factories:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 
 from codegen.design import Design
-from codegen.discretize import DiscreteSystem, Section, discretize
+from codegen.discrete import DiscreteSystem, Section, discretize
 
 __all__ = ["ShaperStage", "ShaperTables", "ControllerTables", "controller_tables", "steady_state",
            "STATUS_BITS"]

@@ -44,7 +44,8 @@ from codegen.fixed.quantize import FixedSection, Scale, ShaperStageQ, choose_sca
 from codegen.fixed.ranges import NodeBound, cascade_bounds
 from codegen.fixed.realize import IMPULSE_MAX_SAMPLES, MIN_DECAY_PER_SAMPLE, ImpulseBudgetError, fixed_realization
 from codegen.design.fixed_section import FixedPointSpec
-from codegen.fixed.targets import FIXED_TARGETS, FixedTarget
+from codegen.numeric import NumericTarget as FixedTarget
+from codegen.numeric import numeric_target
 from codegen.tables.controller import STATUS_BITS, ControllerTables, controller_tables
 
 __all__ = ["Node", "FixedShaper", "ErrorAlign", "FixedTables", "fixed_tables", "FIXED_STATUS_BITS"]
@@ -393,9 +394,7 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
         the target (a resolution coarser than requested, a post-shift above the limit, an
         unbounded signal).
     """
-    if target not in FIXED_TARGETS:
-        raise BuildError(f"--target: got {target!r}, expected one of {', '.join(FIXED_TARGETS)}")
-    t = FIXED_TARGETS[target]
+    t = numeric_target(target, "target", family="fixed")
     spec = design.fixed_point or FixedPointSpec()
     base = base or controller_tables(design)
     b = _Builder(design, base, t, spec)

@@ -1,8 +1,8 @@
-"""Bare-metal Cortex-M targets: build a test image, run it under QEMU, measure it.
+"""Bare-metal Cortex-M parts: build a test image, run it under QEMU, measure it.
 
 The pieces, each in its own module:
 
-* :mod:`~codegen.targets.machines`: the target table (core, FPU, float ABI,
+* :mod:`~codegen.targets.machines`: the part table (core, FPU, float ABI,
   QEMU machine, memory map);
 * :mod:`~codegen.targets.toolchain`: finding arm-none-eabi-gcc and qemu-system-arm;
 * :mod:`~codegen.targets.image`: :func:`build_image` (compile and link with the
@@ -38,7 +38,7 @@ from codegen.targets.image import (
     build_image,
     write_image_sources,
 )
-from codegen.targets.machines import MACHINES, TARGETS, Machine, Target, get_target, target_names
+from codegen.targets.machines import MACHINES, PARTS, Machine, Part, get_part, part_names
 from codegen.targets.qemu import (
     ICOUNT_SHIFT,
     EmulatorError,
@@ -67,7 +67,7 @@ __all__ = [
     "ICOUNT_SHIFT",
     "MACHINES",
     "MANDATORY_CFLAGS",
-    "TARGETS",
+    "PARTS",
     "EmulatorError",
     "Figures",
     "EmulatorTimeout",
@@ -78,14 +78,14 @@ __all__ = [
     "RunResult",
     "StackDepth",
     "Symbol",
-    "Target",
+    "Part",
     "baremetal_dir",
     "build_host",
     "build_image",
     "collect_figures",
     "figures_table",
     "fma_instructions",
-    "get_target",
+    "get_part",
     "image_sizes",
     "measure",
     "measure_instructions",
@@ -96,7 +96,7 @@ __all__ = [
     "stack_depth",
     "stack_usage",
     "symbols",
-    "target_names",
+    "part_names",
     "toolchain_available",
     "versions",
     "write_image_sources",

@@ -23,12 +23,12 @@ __all__ = ["Figures", "collect_figures", "figures_table"]
 
 @dataclass(frozen=True)
 class Figures:
-    """Measured and static figures of the code under test on one target and opt level.
+    """Measured and static figures of the code under test on one part and opt level.
 
     Sizes in bytes; instructions per ``trace_step`` call.
     """
 
-    target: str
+    part: str
     machine: str
     opt: str
     label: str
@@ -97,8 +97,8 @@ def collect_figures(
     depth = stack_depth(image.ci_files(), step_function)
     whole = image_sizes(image.elf)
     return Figures(
-        target=image.target.name,
-        machine=image.target.machine.name,
+        part=image.part.name,
+        machine=image.part.machine.name,
         opt=image.opt,
         label=label,
         records=int(counts.per_step.size),
@@ -119,7 +119,7 @@ def collect_figures(
 
 
 _COLUMNS = (
-    ("target", "target"),
+    ("part", "part"),
     ("machine", "QEMU machine"),
     ("label", "code"),
     ("opt", "opt"),
@@ -136,7 +136,7 @@ _COLUMNS = (
 
 
 def figures_table(rows: Iterable[Figures]) -> str:
-    """A Markdown table of figures, one row per target and opt level."""
+    """A Markdown table of figures, one row per part and opt level."""
     lines = ["| " + " | ".join(h for _, h in _COLUMNS) + " |",
              "|" + "|".join("---" for _ in _COLUMNS) + "|"]
     for row in rows:

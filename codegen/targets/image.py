@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
-from codegen.targets.machines import Target, get_target
+from codegen.targets.machines import Part, get_part
 from codegen.targets.toolchain import baremetal_dir, run_tool, tool
 
 __all__ = [
@@ -64,8 +64,8 @@ class Image:
 
     Attributes
     ----------
-    target : Target
-        What it was compiled for and where it runs.
+    part : Part
+        The Cortex-M part it was compiled for and runs on.
     elf : Path
         The linked image (``qemu-system-arm -kernel``).
     opt : str
@@ -82,7 +82,7 @@ class Image:
         Where everything was written.
     """
 
-    target: Target
+    part: Part
     elf: Path
     opt: str
     cflags: tuple[str, ...]
@@ -121,7 +121,7 @@ def _check_cflags(extra: Sequence[str]) -> None:
 
 
 def build_image(
-    target: str | Target,
+    target: str | Part,
     sources: Iterable[str | os.PathLike],
     include_dirs: Iterable[str | os.PathLike] = (),
     opt: str = "-O2",
@@ -136,8 +136,8 @@ def build_image(
 
     Parameters
     ----------
-    target : str or Target
-        Target name (``"m4f"``, ``"m7"``, ``"m3"``, ``"m0"``, ...) or a :class:`Target`.
+    target : str or Part
+        Part name (``"m4f"``, ``"m7"``, ``"m3"``, ``"m0"``, ...) or a :class:`Part`.
     sources : iterable of path
         The caller's C (or ``.S``) sources: the code under test and an adapter that
         defines ``trace_init`` and ``trace_step``.
@@ -168,7 +168,7 @@ def build_image(
         A tool is missing, or compiling or linking failed (the message holds the
         compiler's output).
     """
-    tgt = get_target(target)
+    tgt = get_part(target)
     if opt not in OPT_LEVELS:
         raise ValueError(f"opt: got {opt!r}, expected one of {', '.join(OPT_LEVELS)}")
     extra = tuple(extra_cflags)
@@ -239,7 +239,7 @@ def build_image(
         cwd=out, what=f"linking the {tgt.name} image",
     )
     return Image(
-        target=tgt,
+        part=tgt,
         elf=elf,
         opt=opt,
         cflags=cflags,
@@ -251,7 +251,7 @@ def build_image(
     )
 
 
-def write_image_sources(target: str | Target, dest: str | os.PathLike, opt: str = "-O2") -> list[Path]:
+def write_image_sources(target: str | Part, dest: str | os.PathLike, opt: str = "-O2") -> list[Path]:
     """Write the harness sources and a Makefile for one target into ``dest``, for a board bring-up.
 
     The Makefile compiles with exactly the flags :func:`build_image` uses; ``make
@@ -259,7 +259,7 @@ def write_image_sources(target: str | Target, dest: str | os.PathLike, opt: str 
     ``make run`` runs it under QEMU in the current folder (``trace_in.bin`` in,
     ``trace_out.bin`` and ``trace_ticks.bin`` out). Returns the files written.
     """
-    tgt = get_target(target)
+    tgt = get_part(target)
     if opt not in OPT_LEVELS:
         raise ValueError(f"opt: got {opt!r}, expected one of {', '.join(OPT_LEVELS)}")
     out = Path(dest)

@@ -1,9 +1,13 @@
-"""The target table: which Cortex-M core, FPU and emulated machine each target is.
+"""The part table: which Cortex-M core, FPU and emulated machine each part is.
 
-A :class:`Target` is what the generated C is compiled for (``-mcpu``, ``-mfpu``,
+A *part* is a Cortex-M core as the generated C is compiled for it; a *numeric target* (float32,
+q31, ...) is the arithmetic of that C (:mod:`codegen.numeric`). The two are never called by each
+other's name.
+
+A :class:`Part` is what the generated C is compiled for (``-mcpu``, ``-mfpu``,
 ``-mfloat-abi``) and where it runs (a QEMU machine, described by a
 :class:`Machine`: memory map, SysTick clock, linker script). The table is plain
-data; :func:`get_target` looks a row up by name.
+data; :func:`get_part` looks a row up by name.
 
 Every row is checked by the tests against what the emulator reports (CPUID,
 MVFR0/MVFR1) and against the toolchain (the flags select an existing multilib).
@@ -13,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Machine", "Target", "MACHINES", "TARGETS", "get_target", "target_names"]
+__all__ = ["Machine", "Part", "MACHINES", "PARTS", "get_part", "part_names"]
 
 
 @dataclass(frozen=True)
@@ -54,15 +58,15 @@ class Machine:
 
 
 @dataclass(frozen=True)
-class Target:
-    """A compile-and-run target.
+class Part:
+    """A Cortex-M part: what the C is compiled for and where it runs.
 
     Parameters
     ----------
     name : str
         Short name used on the command line and in reports, for example ``"m4f"``.
     numeric : tuple of str
-        Numeric types of the generated C meant for this target
+        Numeric targets whose C this part runs
         (``"float32"``, ``"float64"``, ``"q31"``, ``"q15"``).
     cpu : str
         ``-mcpu`` value.
@@ -73,7 +77,7 @@ class Target:
     machine : Machine
         Where the image runs.
     note : str
-        One line for reports: what the FPU does with the target's numeric type.
+        One line for reports: what the FPU does with the numeric targets' arithmetic.
     """
 
     name: str
@@ -144,10 +148,10 @@ MACHINES: dict[str, Machine] = {
     )
 }
 
-TARGETS: dict[str, Target] = {
+PARTS: dict[str, Part] = {
     t.name: t
     for t in (
-        Target(
+        Part(
             name="m4f",
             numeric=("float32",),
             cpu="cortex-m4",
@@ -156,7 +160,7 @@ TARGETS: dict[str, Target] = {
             machine=MACHINES["mps2-an386"],
             note="float32 on the single-precision FPU (float64 would be software-emulated)",
         ),
-        Target(
+        Part(
             name="m7",
             numeric=("float64", "float32"),
             cpu="cortex-m7",
@@ -165,7 +169,7 @@ TARGETS: dict[str, Target] = {
             machine=MACHINES["mps2-an500"],
             note="float64 and float32 on the double-precision FPU (QEMU's M7: MVFR0 0x10110221)",
         ),
-        Target(
+        Part(
             name="m3",
             numeric=("q31", "q15"),
             cpu="cortex-m3",
@@ -174,7 +178,7 @@ TARGETS: dict[str, Target] = {
             machine=MACHINES["mps2-an385"],
             note="fixed point; 32x32->64 multiply in hardware (SMULL/SMLAL)",
         ),
-        Target(
+        Part(
             name="m0",
             numeric=("q31", "q15"),
             cpu="cortex-m0",
@@ -183,7 +187,7 @@ TARGETS: dict[str, Target] = {
             machine=MACHINES["microbit"],
             note="fixed point; ARMv6-M has no 32x32->64 multiply (__aeabi_lmul), 16 KiB of RAM",
         ),
-        Target(
+        Part(
             name="m0-an385",
             numeric=("q31", "q15"),
             cpu="cortex-m0",
@@ -199,24 +203,24 @@ TARGETS: dict[str, Target] = {
 }
 
 
-def target_names() -> list[str]:
-    """Names of every target, in table order."""
-    return list(TARGETS)
+def part_names() -> list[str]:
+    """Names of every part, in table order."""
+    return list(PARTS)
 
 
-def get_target(target: str | Target) -> Target:
-    """Look a target up by name (a :class:`Target` is returned as is).
+def get_part(target: str | Part) -> Part:
+    """Look a part up by name (a :class:`Part` is returned as is).
 
     Raises
     ------
     ValueError
-        When no target has that name; the message lists the known names.
+        When no part has that name; the message lists the known names.
     """
-    if isinstance(target, Target):
+    if isinstance(target, Part):
         return target
     try:
-        return TARGETS[target]
+        return PARTS[target]
     except (KeyError, TypeError):
         raise ValueError(
-            f"unknown target {target!r}, expected one of {', '.join(TARGETS)}"
+            f"part: got {target!r}, expected one of {', '.join(PARTS)}"
         ) from None

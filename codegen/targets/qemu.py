@@ -152,7 +152,7 @@ def qemu_command(image: Image) -> list[str]:
     """The qemu-system-arm command line that runs ``image`` (working directory: the trace files)."""
     return [
         tool("qemu"),
-        "-machine", image.target.machine.name,
+        "-machine", image.part.machine.name,
         "-display", "none",
         "-monitor", "none",
         "-serial", "none",
@@ -188,20 +188,20 @@ def run_image(image: Image, input_bytes: bytes, *, timeout: float = DEFAULT_TIME
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
             raise EmulatorTimeout(
-                f"{image.target.name}: {image.elf.name} did not finish within {timeout} s "
-                f"under {image.target.machine.name}"
+                f"{image.part.name}: {image.elf.name} did not finish within {timeout} s "
+                f"under {image.part.machine.name}"
             ) from None
         seconds = time.monotonic() - start
         if proc.returncode != 0:
             raise EmulatorError(
-                f"{image.target.name}: {image.elf.name} exited with status {proc.returncode} "
-                f"under {image.target.machine.name}: {_clean(stderr + stdout)}"
+                f"{image.part.name}: {image.elf.name} exited with status {proc.returncode} "
+                f"under {image.part.machine.name}: {_clean(stderr + stdout)}"
             )
         try:
             output = (wd / OUT_FILE).read_bytes()
             ticks = (wd / TICKS_FILE).read_bytes()
         except FileNotFoundError as exc:
-            raise EmulatorError(f"{image.target.name}: the image wrote no {Path(exc.filename).name}") from None
+            raise EmulatorError(f"{image.part.name}: the image wrote no {Path(exc.filename).name}") from None
     return RunResult(output, ticks, stdout, stderr, seconds, tuple(cmd))
 
 
@@ -255,12 +255,12 @@ def counts_from_run(image: Image, result: RunResult) -> InstructionCounts:
     """Convert one run's tick differences into :class:`InstructionCounts`."""
     head = _header(result)
     nops, cal_nops, cal_nothing, null_min, null_max, records = head[3:9]
-    ratio = (2 ** ICOUNT_SHIFT) * image.target.machine.systick_hz / 1e9
+    ratio = (2 ** ICOUNT_SHIFT) * image.part.machine.systick_hz / 1e9
     calibration = (cal_nops - cal_nothing) / nops
     if abs(calibration / ratio - 1.0) > 0.01:
         raise EmulatorError(
-            f"{image.target.name}: SysTick counts {calibration:.4f} ticks per instruction, "
-            f"expected {ratio:.4f} ({image.target.machine.systick_hz} Hz, icount shift "
+            f"{image.part.name}: SysTick counts {calibration:.4f} ticks per instruction, "
+            f"expected {ratio:.4f} ({image.part.machine.systick_hz} Hz, icount shift "
             f"{ICOUNT_SHIFT}): the machine's clock is not what the target table says"
         )
     if ratio <= 2.0:

@@ -6,7 +6,7 @@ import pytest
 
 from codegen.emit.render import generate, render_context
 from codegen.tables import controller_tables
-from codegen.verify.cmodule import load_generated
+from codegen.proof.cmodule import load_generated
 
 FLOAT_TARGETS = ("float32", "float64")
 

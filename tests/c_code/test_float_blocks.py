@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.reference import FloatReference
-from codegen.verify.equivalence import bit_view
+from codegen.proof.equivalence import bit_view
 
 N = 4000
 

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from codegen.verify.controllers import make_controller
+from codegen.proof.controllers import make_controller
 from codegen.reference import FloatReference
 from codegen.tables import STATUS_BITS
-from codegen.verify.cmodule import CController, load_generated
-from codegen.verify.equivalence import compare_runs, run_equivalence
+from codegen.proof.cmodule import CController, load_generated
+from codegen.proof.equivalence import compare_runs, run_equivalence
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
 

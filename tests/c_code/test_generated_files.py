@@ -195,7 +195,7 @@ void wait_for_1ms_tick(void) {
 
 
 def test_builds_are_cached_by_content(design, tmp_path, monkeypatch):
-    from codegen.verify.cmodule import load_generated
+    from codegen.proof.cmodule import load_generated
 
     monkeypatch.setenv("CODEGEN_CACHE_DIR", str(tmp_path / "cache"))
     files = generate(design, "float64")

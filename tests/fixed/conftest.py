@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 from codegen.emit.render import generate, render_context
-from codegen.verify.fixed_cmodule import FixedCController
+from codegen.proof.fixed_cmodule import FixedCController
 from codegen.tables.fixed import fixed_tables
 from codegen.reference.fixed_ref import FixedReference
-from codegen.verify.cmodule import load_generated
+from codegen.proof.cmodule import load_generated
 
 from .designs import VARIANTS, variant
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import pytest
 
-from codegen.verify.accuracy import run_set
-from codegen.design_report.fixed_point import fixed_point_section
+from codegen.proof.accuracy import run_set
+from codegen.review.fixed_point import fixed_point_section
 from codegen.tables.fixed import fixed_tables
 
 
@@ -57,7 +57,7 @@ def test_error_feedback_is_what_lets_q15_settle(design, study):
     """The design decision in numbers: the same q15 design without error feedback (sections rounded half up)
     stalls in the dead band of its slow poles, and the payload ends up far from where float64 puts it."""
     from codegen.design import load_design_text
-    from codegen.verify.accuracy import compare
+    from codegen.proof.accuracy import compare
     from codegen.reference import FloatReference
     from codegen.reference.fixed_ref import FixedReference
     from firmware_sim.harness import simulate

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from codegen.cli import main
-from codegen.design_report.fixed_point import fixed_point_section, format_fixed_text
+from codegen.review.fixed_point import fixed_point_section, format_fixed_text
 from codegen.tables.fixed import fixed_tables
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from codegen.fixed.realize import cascade_tf, impulse_l1
-from codegen.discretize import Section
+from codegen.discrete import Section
 
 from . import models
 from .runtime_module import runtime

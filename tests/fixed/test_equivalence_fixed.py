@@ -1,6 +1,6 @@
 """Closed-loop equivalence of the generated q31/q15 C and the Python integer reference.
 
-The same runs as ``codegen verify`` (:func:`codegen.verify.equivalence.run_equivalence`):
+The same runs as ``codegen verify`` (:func:`codegen.proof.equivalence.run_equivalence`):
 step, square and operator scenarios, shaped and unshaped, the counter wrapping,
 the shaper toggled. Every DAC code, every force (integer view) and every plant
 state must be identical; at the end of each run the whole state of the C
@@ -15,11 +15,11 @@ import os
 import pytest
 
 from codegen.emit.render import generate, render_context
-from codegen.verify.fixed_cmodule import FixedCController
+from codegen.proof.fixed_cmodule import FixedCController
 from codegen.tables.fixed import fixed_tables
 from codegen.reference.fixed_ref import FixedReference
-from codegen.verify.cmodule import load_generated
-from codegen.verify.equivalence import compare_runs, equivalence_runs, run_equivalence
+from codegen.proof.cmodule import load_generated
+from codegen.proof.equivalence import compare_runs, equivalence_runs, run_equivalence
 from firmware_sim.harness import simulate
 
 from .conftest import FIXED, compile_fixed

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from codegen.verify.fixed_cmodule import FixedCController
+from codegen.proof.fixed_cmodule import FixedCController
 from codegen.tables.fixed import FIXED_STATUS_BITS
 from codegen.reference.fixed_ref import FixedReference
 from firmware_sim.harness import simulate

@@ -20,7 +20,7 @@ import pytest
 
 from codegen.emit.render import generate, render_context
 from codegen.tables.fixed import fixed_tables
-from codegen.verify.equivalence import equivalence_runs
+from codegen.proof.equivalence import equivalence_runs
 from firmware_sim.harness import simulate
 
 from .conftest import FIXED

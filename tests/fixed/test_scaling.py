@@ -11,7 +11,7 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from codegen.discretize import Section
+from codegen.discrete import Section
 from codegen.fixed.formats import QFormat, choose_format, to_fixed
 from codegen.fixed.ranges import cascade_bounds
 from codegen.fixed.realize import cascade_tf, fixed_realization, impulse_l1, split_section
@@ -72,11 +72,11 @@ def test_split_is_less_sensitive_to_rounding_in_numbers(design):
     """The justification of the realization: rounding to 16 bits moves the controller's poles and DC gain
     less as two first-order sections than as tf2sos's biquad (computed, not assumed)."""
     from codegen.fixed.realize import realization_sensitivity
-    from codegen.fixed.targets import FIXED_TARGETS
+    from codegen.numeric import FIXED_TARGET_NAMES, NUMERIC_TARGETS
     from codegen.tables import controller_tables
 
     t = controller_tables(design)
-    for target in FIXED_TARGETS.values():
+    for target in (NUMERIC_TARGETS[n] for n in FIXED_TARGET_NAMES):
         s = realization_sensitivity(t.controller.sections, target)
         assert s["fixed_realization"]["max_pole_shift"] < s["float_cascade"]["max_pole_shift"] / 10
         assert s["fixed_realization"]["dc_gain_relative_error"] < s["float_cascade"]["dc_gain_relative_error"]

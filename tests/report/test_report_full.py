@@ -39,7 +39,7 @@ def test_shaping_cuts_settling_to_at_most_40_percent_and_lowers_peak_force(full_
 
 def test_closed_loop_numbers_are_recomputed_by_an_independent_run(full_report):
     """A fresh run of the generated float32 C gives exactly the step metrics the report wrote."""
-    from codegen.verify.controllers import c_controller_factory
+    from codegen.proof.controllers import c_controller_factory
     from codegen.design import load_design
     from firmware_sim.harness import simulate
     from firmware_sim.scenarios import make_scenario

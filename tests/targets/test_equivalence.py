@@ -75,9 +75,9 @@ def test_reference_is_not_trivially_equal_to_float64():
 CPU_PART = {"cortex-m0": 0xC20, "cortex-m3": 0xC23, "cortex-m4": 0xC24, "cortex-m7": 0xC27}
 
 
-@pytest.mark.parametrize("target", targets.target_names())
+@pytest.mark.parametrize("target", targets.part_names())
 def test_machine_is_what_the_table_says(build, target):
-    tgt = targets.get_target(target)
+    tgt = targets.get_part(target)
     variant = "f32" if tgt.fpu else "q31"
     image = build(target, variant, 1, "-O2")
     counts = targets.measure(image, stand_in.inputs(variant, n=64).tobytes())

@@ -49,7 +49,7 @@ def test_negative_control_contraction_changes_the_output(build, reference_output
 def test_gcc_contracts_by_default_in_gnu_modes(tmp_path, std, fused):
     """Why the flag is explicit: without it, GCC's default depends on -std."""
     obj = tmp_path / "k.o"
-    argv = [tool("gcc"), *targets.get_target("m4f").arch_flags, "-O2", "-c", str(KERNEL), "-o", str(obj)]
+    argv = [tool("gcc"), *targets.get_part("m4f").arch_flags, "-O2", "-c", str(KERNEL), "-o", str(obj)]
     if std:
         argv.insert(1, std)
     run_tool(argv)

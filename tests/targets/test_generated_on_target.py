@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 
 from codegen import targets
-from codegen.verify.cortex_m import (
-    TARGET_MACHINES,
+from codegen.numeric import numeric_target
+from codegen.proof.cortex_m import (
     build_target_image,
     measure_figures,
     measurement_trace,
@@ -38,7 +38,7 @@ def traces(design):
 def test_emulated_target_is_bit_identical(design, traces, tmp_path, target, opt):
     trace, expected = traces[target]
     assert trace.steps == 10 * int(DURATION_S * 1000)
-    for machine in TARGET_MACHINES[target]:
+    for machine in numeric_target(target).parts:
         run = run_on_target(design, target, machine, opt, trace, expected, tmp_path / machine)
         assert run.steps == trace.steps
         assert run.mismatches_vs_reference == 0, run
@@ -58,7 +58,7 @@ def test_negative_control_contraction_on_the_m4f_differs(design, traces, tmp_pat
 @pytest.mark.parametrize("target", ALL)
 @pytest.mark.parametrize("opt", ["-O2", "-Os"])
 def test_release_objects_hold_no_fused_multiply_add(design, tmp_path, target, opt):
-    machine = TARGET_MACHINES[target][0]
+    machine = numeric_target(target).parts[0]
     image, _, controller, _ = build_target_image(design, target, machine, opt, tmp_path)
     for src in controller:
         assert targets.fma_instructions(image.object_for(src)) == [], src

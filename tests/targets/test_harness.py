@@ -27,20 +27,20 @@ def _adapter(tmp_path, body: str):
 # ----------------------------------------------------------------- pure Python, no toolchain
 
 def test_target_table_rows():
-    for name, tgt in targets.TARGETS.items():
+    for name, tgt in targets.PARTS.items():
         assert tgt.name == name
         assert tgt.machine.name in targets.MACHINES
         assert (tgt.fpu is None) == (tgt.float_abi == "soft")
         assert tgt.arch_flags[0] == f"-mcpu={tgt.cpu}"
         assert (targets.baremetal_dir() / tgt.machine.linker_script).is_file()
-    assert targets.get_target("m4f").numeric == ("float32",)
-    assert targets.get_target("m7").numeric[0] == "float64"
-    assert targets.get_target("m0").machine.ram_bytes == 16 * 1024
+    assert targets.get_part("m4f").numeric == ("float32",)
+    assert targets.get_part("m7").numeric[0] == "float64"
+    assert targets.get_part("m0").machine.ram_bytes == 16 * 1024
 
 
-def test_unknown_target_names_the_known_ones():
+def test_unknown_part_names_the_known_ones():
     with pytest.raises(ValueError, match="m4f"):
-        targets.get_target("m55")
+        targets.get_part("m55")
 
 
 def test_harness_sources_ship_as_package_data():
@@ -95,7 +95,7 @@ def test_compile_error_is_a_toolchain_error_with_the_message(tmp_path):
 
 
 @pytest.mark.qemu
-@pytest.mark.parametrize("target", targets.target_names())
+@pytest.mark.parametrize("target", targets.part_names())
 def test_harness_is_clean_under_strict_warnings(tmp_path, target):
     src = _adapter(
         tmp_path,
@@ -168,7 +168,7 @@ def test_sizes_of_the_kernel_object_alone(build):
     assert syms["state"].kind == "bss" and syms["state"].size == 16
     whole = targets.image_sizes(image.elf)
     assert whole["flash"] > sizes["flash"]
-    assert whole["ram"] >= image.target.machine.stack_bytes
+    assert whole["ram"] >= image.part.machine.stack_bytes
 
 
 @pytest.mark.qemu
@@ -178,7 +178,7 @@ def test_stack_frame_of_the_step(build, target, variant):
     frame = targets.stack_usage(image.su_file_for(f"biquad_{variant}.c"), f"sb_biquad_{variant}_step")
     assert 0 <= frame <= 128
     counts = targets.measure(image, stand_in.inputs(variant, n=16).tobytes())
-    assert frame < counts.stack_peak_bytes < image.target.machine.stack_bytes
+    assert frame < counts.stack_peak_bytes < image.part.machine.stack_bytes
 
 
 def test_stack_depth_walks_the_call_graph(tmp_path):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.design import Design
+from codegen.numeric import numeric_target
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
 
@@ -60,11 +61,11 @@ def bit_view(values: np.ndarray, target: str) -> np.ndarray:
     q31/q15: the force is an integer times 2^-frac_bits, held exactly in binary64
     (|integer| < 2^53), so its binary64 bit pattern is an injective view of the integer.
     """
-    if target == "float32":
+    t = numeric_target(target, "target")
+    if t.name == "float32":
         return np.asarray(values, dtype=np.float64).astype(np.float32).view(np.uint32)
-    if target in ("float64", "q31", "q15"):
-        return np.asarray(values, dtype=np.float64).view(np.uint64)
-    return np.asarray(values).astype(np.int64)
+    # float64, and the fixed-point forces (exact in binary64)
+    return np.asarray(values, dtype=np.float64).view(np.uint64)
 
 
 def compare_runs(name: str, a, b, target: str) -> RunComparison:

@@ -80,7 +80,7 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
     if design.plant is not None and design.controller is not None:
         report["discrete"] = discrete_section(design)
     if design.plant is not None and design.controller is not None:
-        from codegen.design_report.fixed_point import fixed_point_section
+        from codegen.review.fixed_point import fixed_point_section
 
         report["fixed_point"] = fixed_point_section(design)
     return report
@@ -139,7 +139,7 @@ def format_text(report: dict) -> str:
 
         lines += format_shaper_text(report["shaper"])
     if "fixed_point" in report:
-        from codegen.design_report.fixed_point import format_fixed_text
+        from codegen.review.fixed_point import format_fixed_text
 
         lines += format_fixed_text(report["fixed_point"])
     return "\n".join(lines)

@@ -8,6 +8,7 @@ compiled with cffi.
 from __future__ import annotations
 
 from codegen.design import Design
+from codegen.numeric import numeric_target
 from codegen.tables import controller_tables
 
 __all__ = ["make_controller", "c_controller_factory", "KINDS"]
@@ -18,14 +19,9 @@ KINDS = ("reference", "c")
 def make_controller(design: Design, *, kind: str = "reference", target: str = "float64"):
     """Build a controller object with the simulator's ``Controller`` shape."""
     if kind == "reference":
-        if target in ("q31", "q15"):
-            from codegen.tables.fixed import fixed_tables
-            from codegen.reference.fixed_ref import FixedReference
+        from codegen.reference import reference_for
 
-            return FixedReference(fixed_tables(design, target))
-        from codegen.reference import FloatReference
-
-        return FloatReference(controller_tables(design), target)
+        return reference_for(design, target)
     if kind == "c":
         return c_controller_factory(design, target)()
     raise ValueError(f"controller kind: got {kind!r}, expected one of {KINDS}")
@@ -34,14 +30,15 @@ def make_controller(design: Design, *, kind: str = "reference", target: str = "f
 def c_controller_factory(design: Design, target: str):
     """Compile the design's generated C once; return a function making fresh controllers."""
     from codegen.emit.render import generate, render_context
-    from codegen.verify.cmodule import CController, load_generated
+    from codegen.proof.cmodule import CController, load_generated
 
+    t = numeric_target(target, "target")
     tables = controller_tables(design)
     # Fixed point: override Python's -fwrapv, so that the build has C's own overflow semantics.
-    flags = ("-fno-wrapv",) if target in ("q31", "q15") else ()
-    gen = load_generated(generate(design, target, tables), render_context(design, target, tables), extra_flags=flags)
-    if target in ("q31", "q15"):
-        from codegen.verify.fixed_cmodule import FixedCController
+    gen = load_generated(generate(design, t.name, tables), render_context(design, t.name, tables),
+                         extra_flags=t.extra_cflags)
+    if t.fixed:
+        from codegen.proof.fixed_cmodule import FixedCController
         from codegen.tables.fixed import fixed_tables
 
         ft = fixed_tables(design, target, tables)

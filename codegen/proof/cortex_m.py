@@ -1,7 +1,7 @@
 """The generated controller on emulated Cortex-M parts: traces, adapters, verdicts, figures.
 
 A *trace* is the input the controller saw in host closed-loop simulations
-(the equivalence runs of :mod:`codegen.verify.equivalence`: every scenario,
+(the equivalence runs of :mod:`codegen.proof.equivalence`: every scenario,
 shaped and unshaped, counter wrap, shaper toggled), recorded as fixed-size
 records: ``kind`` (0 step, 1 reset, 2 shaper off, 3 shaper on), the raw encoder
 count and the reference in the target's type. Replaying the records through
@@ -26,19 +26,17 @@ from codegen.design import Design
 from codegen.emit.literals import c_real
 from codegen.emit.render import generate, render_context
 from codegen.emit.writer import write_tree
+from codegen.numeric import numeric_target
+from codegen.reference import reference_for
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
-__all__ = ["TARGET_MACHINES", "Trace", "record_trace", "replay_reference", "adapter_files", "TargetRun",
+__all__ = ["Trace", "record_trace", "replay_reference", "adapter_files", "TargetRun",
            "run_on_target", "dense_taps", "ControllerFigures", "measure_figures", "measurement_trace",
            "build_target_image", "ram_bytes", "VARIANTS"]
 
-# Which emulated part runs which numeric target (issue 7).
-TARGET_MACHINES = {"float32": ("m4f",), "float64": ("m7",), "q31": ("m3", "m0"), "q15": ("m3", "m0")}
 
 STEP, RESET, SHAPER_OFF, SHAPER_ON = 0, 1, 2, 3
-_FORMATS = {"float32": ("<IIf", "<IIf"), "float64": ("<IId", "<IId"), "q31": ("<IIi", "<IIi"), "q15": ("<IIi", "<IIi")}
-FIXED = ("q31", "q15")
 
 
 @dataclass(frozen=True)
@@ -58,11 +56,13 @@ class Trace:
 
     @property
     def in_format(self) -> str:
-        return _FORMATS[self.target][0]
+        """kind, count, reference in the target's type (fixed point: the code widened to int32)."""
+        return "<II" + numeric_target(self.target, "target").trace_code
 
     @property
     def out_format(self) -> str:
-        return _FORMATS[self.target][1]
+        """DAC code, status, force in the target's type (fixed point: the force code as int32)."""
+        return "<II" + numeric_target(self.target, "target").trace_code
 
     def input_bytes(self) -> bytes:
         fmt = struct.Struct(self.in_format)
@@ -106,8 +106,8 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
 
     ``only``: record just the runs with these names (for example ``("square shaped",)``).
     """
-    from codegen.verify.controllers import make_controller
-    from codegen.verify.equivalence import equivalence_runs
+    from codegen.proof.controllers import make_controller
+    from codegen.proof.equivalence import equivalence_runs
     from firmware_sim.harness import simulate
 
     records: list = []
@@ -119,9 +119,10 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
         simulate(design, _Recorder(make_controller(design, target=target), records), sc, shaper=shaper,
                  start_count=start)
     # The reference in the record is the value the target's type holds (what its C receives).
-    if target == "float32":
+    t = numeric_target(target, "target")
+    if t.name == "float32":
         records = [(k, c, float(np.float32(r))) for k, c, r in records]
-    elif target in FIXED:
+    elif t.fixed:
         from codegen.fixed.interface import reference_code
         from codegen.tables.fixed import fixed_tables
 
@@ -134,17 +135,11 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     """The expected output records: the trace replayed through the Python reference."""
     tables = tables or controller_tables(design)
     fmt = struct.Struct(trace.out_format)
-    if trace.target in FIXED:
-        from codegen.tables.fixed import fixed_tables
-        from codegen.reference.fixed_ref import FixedReference
-
-        ref = FixedReference(fixed_tables(design, trace.target, tables))
+    ref = reference_for(design, trace.target, tables)
+    if numeric_target(trace.target, "target").fixed:
         step, reset, force = ref.step_code, ref.reset_code, (lambda: ref.force)
         zero = (0, 0, 0)
     else:
-        from codegen.reference import FloatReference
-
-        ref = FloatReference(tables, trace.target)
         step, reset, force = ref.step, ref.reset, (lambda: float(ref.force_n))
         zero = (0, 0, 0.0)
     out = []
@@ -183,8 +178,8 @@ def _dense_fixed(design: Design, target: str, base: dict) -> str:
     dtype = base["ctype"]
     lits = [c_int(v, dtype) for v in dense]
     rows = [", ".join(lits[i:i + 10]) + ("," if i + 10 < len(lits) else "") for i in range(0, len(lits), 10)]
-    acc = "int64_t" if target == "q31" else "int32_t"
-    asr = "cg_asr64" if target == "q31" else "cg_asr32"
+    t = numeric_target(target, "target", family="fixed")
+    acc, asr = t.acc_t, f"cg_asr{t.acc_bits}"
     return _env().get_template("dense_baseline_fixed.c.j2").render(
         **base, dense_len=len(dense), dense_rows=rows, decimation=ft.shaper.decimation, shift=stage.shift,
         acc=acc, asr=asr)
@@ -228,7 +223,8 @@ def adapter_files(design: Design, target: str, *, variant: str = "generated",
     dense_baseline = variant == "dense"
     tables = tables or controller_tables(design)
     ctx = render_context(design, target, tables)
-    if target in FIXED:
+    fixed = numeric_target(target, "target").fixed
+    if fixed:
         dtype = ctx["dtype"]
         base = {"ref_ctype": dtype, "force_ctype": "int32_t", "in_bytes": 12, "out_bytes": 12,
                 "read_reference": f"int32_t ref32;\n    memcpy(&ref32, in + 8, 4);\n    reference = ({dtype})ref32;",
@@ -242,7 +238,7 @@ def adapter_files(design: Design, target: str, *, variant: str = "generated",
                 "read_force": "force = state.force_n;"}
     base.update({"generator_version": __version__, "file_h": ctx["file_h"], "state_type": ctx["state_type"],
                  "prefix": ctx["prefix"], "sfx": ctx["sfx"], "ctype": ctype})
-    if dense_baseline and target in FIXED:
+    if dense_baseline and fixed:
         if tables.shaper is None:
             raise ValueError("the dense baseline needs a design with a shaper")
         dense_c = _dense_fixed(design, target, base)

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from codegen.fixed.interface import force_newtons, reference_code
 from codegen.tables.fixed import FixedTables
-from codegen.verify.cmodule import CController, GeneratedModule
+from codegen.proof.cmodule import CController, GeneratedModule
 
 __all__ = ["FixedCController"]
 
 
 class FixedCController(CController):
-    """:class:`~codegen.verify.cmodule.CController` for a fixed-point target folder."""
+    """:class:`~codegen.proof.cmodule.CController` for a fixed-point target folder."""
 
     def __init__(self, gen: GeneratedModule, tables: FixedTables):
         self.tables = tables

@@ -25,7 +25,7 @@ Keys (per target under ``targets.q31`` and ``targets.q15``; SI units):
 ``stability``
     :func:`codegen.fixed.stability.stability_check`.
 ``accuracy``
-    :func:`codegen.verify.accuracy.accuracy_runs` (``runs``, ``summary``).
+    :func:`codegen.proof.accuracy.accuracy_runs` (``runs``, ``summary``).
 ``realization``
     Float biquads against the fixed-point first-order split
     (:func:`codegen.fixed.realize.realization_sensitivity`).
@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from codegen.numeric import FIXED_TARGET_NAMES
 from codegen.errors import BuildError
 
 __all__ = ["fixed_point_section", "target_section", "format_fixed_text"]
@@ -91,7 +92,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
     if design.plant is not None:
         out["stability"] = stability_check(design, ft)
         if simulate:
-            from codegen.verify.accuracy import accuracy_runs
+            from codegen.proof.accuracy import accuracy_runs
 
             acc = accuracy_runs(design, ft, float_runs)
             out["accuracy"] = {"runs": acc["runs"], "summary": acc["summary"]}
@@ -105,7 +106,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
 @lru_cache(maxsize=8)
 def _cached(design, key: str) -> dict:
     float_runs: dict = {}
-    return {t: target_section(design, t, float_runs=float_runs) for t in ("q31", "q15")}
+    return {t: target_section(design, t, float_runs=float_runs) for t in FIXED_TARGET_NAMES}
 
 
 def fixed_point_section(design) -> dict:

@@ -1,7 +1,7 @@
 """Cost of a control step of the generated C on the host, against the paper's dense shaper.
 
 The inputs are those the controller saw in a recorded closed-loop run (the
-operator trace, shaped: :func:`codegen.verify.cortex_m.record_trace`), in
+operator trace, shaped: :func:`codegen.proof.cortex_m.record_trace`), in
 the target's own type. Everything is timed inside C (clock_gettime around
 passes over the trace, best of five) in one process, so the figures are
 ratios measured in the same run:
@@ -24,9 +24,10 @@ import numpy as np
 
 from codegen.emit.layout import SIZES
 from codegen.emit.render import generate, render_context
+from codegen.numeric import numeric_target
 from codegen.tables import controller_tables
-from codegen.verify.cortex_m import FIXED, STEP, adapter_files, dense_taps, measurement_trace, record_trace
-from codegen.verify.cmodule import load_generated
+from codegen.proof.cortex_m import STEP, adapter_files, dense_taps, measurement_trace, record_trace
+from codegen.proof.cmodule import load_generated
 
 __all__ = ["host_step_cost"]
 
@@ -100,9 +101,10 @@ def host_step_cost(design, target: str, steps: int = 1_000_000, trace_steps: int
     trace_steps : int
         Length of the recorded trace (control steps).
     """
+    t = numeric_target(target, "target")
     tables = controller_tables(design)
     ctx = render_context(design, target, tables)
-    ref_t = ctx["dtype"] if target in FIXED else ctx["ctype"]
+    ref_t = t.c_type
     run = "operator shaped"
     trace = measurement_trace(record_trace(design, target, trace_steps * design.sampling.control_period_s + 1.0,
                                            only=(run,)), run=run, steps=trace_steps)
@@ -116,7 +118,7 @@ def host_step_cost(design, target: str, steps: int = 1_000_000, trace_steps: int
     src = _C.format(ref=ref_t, state=ctx["state_type"], prefix=ctx["prefix"], sfx=ctx["sfx"],
                     first_count=f"{int(counts[0])}u")
     mod = load_generated(files, ctx, name_suffix="_bench", extra_cdef=_CDEF.format(ref=ref_t), extra_source=src,
-                         extra_flags=("-fno-wrapv",) if target in FIXED else ())
+                         extra_flags=t.extra_cflags)
     ffi, lib = mod.ffi, mod.lib
     r_p = ffi.cast(f"{ref_t} *", ffi.from_buffer(refs))
     c_p = ffi.cast("uint32_t *", ffi.from_buffer(counts))

@@ -1,0 +1,439 @@
+"""The Python API: the whole flow, from a design to proved C, as objects and free functions.
+
+In python-control's style: a :class:`~codegen.design.Design` object, and functions that take it.
+``import codegen`` gives them all (the package resolves them lazily, so the import is fast)::
+
+    import control
+    import codegen
+
+    design = codegen.load_design("builtin:pendulum")           # a file, "builtin:NAME", or None
+    result = codegen.synthesize(design)                         # the QFT engine's G and F
+    design = codegen.with_controller(design, result.G, result.F)   # control.TransferFunction works too
+    shaper = codegen.design_shaper(design)                      # the multi-mode input shaper
+    tables = codegen.discretize(design)                         # G(z), F(z), the shaper's taps
+    files = codegen.generate(design, "float32")                 # {file name: bytes}, in memory
+    codegen.write_files(files, "out/pendulum/float32")          # atomic, with a manifest
+    verdict = codegen.verify(design, "float32", duration_s=5)   # C against the Python reference
+    run = codegen.simulate(design, "step", shaper=True)         # arrays and metrics
+
+Errors are :class:`~codegen.errors.DesignError` (a bad design field or argument) and
+:class:`~codegen.errors.BuildError` (a valid design that a target cannot hold), both
+:class:`ValueError`; their lines name design fields or the arguments of these functions
+(``duration_s: got -1, expected ...``), never command-line flags.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from codegen.design import Design, load_design, load_design_text
+from codegen.design.physics import MAX_SIMULATION_STEPS
+from codegen.design.toml_text import document_to_toml
+from codegen.errors import DesignError, Problem
+from codegen.lti import TF, as_tf
+from codegen.numeric import NUMERIC_TARGETS, numeric_target
+
+__all__ = [
+    "load_design", "design_from_text", "make_design", "with_controller", "design_text",
+    "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
+    "verify", "VerifyResult", "simulate", "design_report", "NUMERIC_TARGETS",
+]
+
+SCENARIOS = ("step", "square", "operator")
+
+
+# ------------------------------------------------------------------ designs
+def design_from_text(text: str | bytes, source: str = "<string>") -> Design:
+    """A design from the text of a design file (TOML).
+
+    Parameters
+    ----------
+    text : str or bytes
+        The whole file.
+    source : str
+        What to call it in errors and in the generated files' provenance.
+
+    Examples
+    --------
+    >>> import codegen
+    >>> text = codegen.design_text(codegen.load_design("builtin:qft_example"))
+    >>> codegen.design_from_text(text).name
+    'qft_dc_motor'
+    """
+    data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
+    return load_design_text(data, source)
+
+
+def _tf_table(value, name: str) -> dict:
+    if isinstance(value, dict):
+        return value
+    tf = as_tf(value, name)
+    return {"num": list(tf.num), "den": list(tf.den)}
+
+
+def make_design(name: str | None = None, *, base: Design | None = None, description: str | None = None,
+                **sections) -> Design:
+    """A design from keyword arguments, validated exactly like a design file.
+
+    Parameters
+    ----------
+    name : str, optional
+        The design's name (C prefix and folder); required without ``base``.
+    base : Design, optional
+        Start from this design's document; the keywords replace whole sections of it.
+    description : str, optional
+    **sections : dict, or a transfer function for ``controller`` and ``prefilter``
+        Design-file sections by name (``plant``, ``controller``, ``prefilter``, ``sampling``,
+        ``sensor``, ``actuator``, ``limits``, ``simulation``, ``qft``, ``shaper``, ``fixed_point``),
+        each as the table it is in a design file. ``controller`` and ``prefilter`` also take a
+        ``control.TransferFunction``, a ``control.StateSpace``, a :class:`~codegen.lti.TF` or a
+        ``(num, den)`` pair. ``None`` removes a section.
+
+    Returns
+    -------
+    Design
+        Its ``sha256`` is the hash of the TOML text :func:`design_text` gives, so the generated C's
+        provenance is reproducible.
+
+    Examples
+    --------
+    >>> import control, codegen
+    >>> base = codegen.load_design("builtin:pendulum")
+    >>> d = codegen.make_design("crane_b", base=base, controller=control.tf([2000.0, 3200.0], [1.0, 47.0, 510.0]))
+    >>> d.name, d.controller.order
+    ('crane_b', 2)
+    """
+    document = copy.deepcopy(base.document) if base is not None else {}
+    document.setdefault("design", {})
+    if name is not None:
+        document["design"]["name"] = name
+    if description is not None:
+        document["design"]["description"] = description
+    for key, value in sections.items():
+        if value is None:
+            document.pop(key, None)
+        elif key in ("controller", "prefilter"):
+            document[key] = _tf_table(value, key)
+        elif isinstance(value, dict):
+            document[key] = copy.deepcopy(value)
+        else:
+            raise DesignError(Problem(key, value, "a table (dict) of design-file keys"))
+    try:
+        text = document_to_toml(document)
+    except TypeError as exc:
+        raise DesignError(Problem("sections", str(exc), "numbers, strings, booleans, lists and tables")) from None
+    # not the base file's name: the generated C's provenance must not claim that file's hash
+    return design_from_text(text, source="<python>")
+
+
+def with_controller(design: Design, controller=None, prefilter=None) -> Design:
+    """The same design with another G(s) and/or F(s) (validated again, loop stability included).
+
+    Parameters
+    ----------
+    design : Design
+    controller, prefilter : control.TransferFunction, control.StateSpace, TF or (num, den), optional
+        None keeps the design's own.
+    """
+    sections = {}
+    if controller is not None:
+        sections["controller"] = controller
+    if prefilter is not None:
+        sections["prefilter"] = prefilter
+    return make_design(base=design, **sections)
+
+
+def design_text(design: Design) -> str:
+    """The design as design-file text (TOML), comments dropped; :func:`design_from_text` reads it back."""
+    return document_to_toml(design.document)
+
+
+# ------------------------------------------------------------------ design stages
+def _need(design: Design, section: str, what: str):
+    value = getattr(design, section)
+    if value is None:
+        raise DesignError(Problem(section, Problem.MISSING, f"a [{section}] table ({what})"))
+    return value
+
+
+def synthesize(design: Design, *, seed: int | None = None):
+    """The QFT engine's controller G and prefilter F for the design's [qft] problem.
+
+    Parameters
+    ----------
+    design : Design
+        With a ``[qft]`` table (its ``[qft.synthesis]`` settings: structure, seed, rounds).
+    seed : int, optional
+        Overrides ``qft.synthesis.seed`` (the synthesis is deterministic for a seed).
+
+    Returns
+    -------
+    codegen.qft.SynthesisResult
+        ``.G`` and ``.F`` (:class:`~codegen.lti.TF`, ``.to_control()`` for python-control), the dense
+        check ``.check`` and the high-frequency gain.
+    """
+    from codegen.qft import synthesize as _synthesize
+
+    return _synthesize(_need(design, "qft", "the QFT problem to synthesize for"), seed=seed)
+
+
+def check_qft(design: Design, controller=None, prefilter=None):
+    """Every QFT spec of the design checked densely for G and F (the design's own by default).
+
+    ``controller`` and ``prefilter`` take anything :func:`codegen.lti.as_tf` does.
+    """
+    from codegen.qft import check_design
+
+    problem = _need(design, "qft", "the QFT problem to check against")
+    G = controller if controller is not None else _need(design, "controller", "G(s) to check")
+    F = prefilter if prefilter is not None else design.prefilter
+    return check_design(problem, as_tf(G, "controller"), None if F is None else as_tf(F, "prefilter"))
+
+
+def design_shaper(design: Design):
+    """The design's input shaper (impulses, their grid, the streaming stages); see :mod:`codegen.shaper`."""
+    from codegen.shaper import design_shaper as _design_shaper
+
+    _need(design, "shaper", "the input shaper's settings")
+    return _design_shaper(design)
+
+
+def discretize(design: Design):
+    """G(z), F(z) as second-order sections and the shaper's taps: :class:`codegen.tables.ControllerTables`."""
+    from codegen.tables import controller_tables
+
+    _need(design, "plant", "the hardware the controller is discretized for")
+    _need(design, "controller", "G(s) to discretize")
+    return controller_tables(design)
+
+
+# ------------------------------------------------------------------ C
+def generate(design: Design, target: str) -> dict[str, bytes]:
+    """Every file of the target's folder, in memory: ``{file name: bytes}``, manifest included.
+
+    Parameters
+    ----------
+    design : Design
+    target : {"float32", "float64", "q31", "q15"}
+        A numeric target (:data:`codegen.numeric.NUMERIC_TARGETS`).
+
+    Examples
+    --------
+    >>> import codegen
+    >>> files = codegen.generate(codegen.load_design(), "q15")
+    >>> sorted(n for n in files if n.endswith(".h"))
+    ['cg_runtime.h', 'pendulum_q15.h']
+    """
+    from codegen.emit.render import generate as _generate
+    from codegen.emit.writer import with_manifest
+
+    t = numeric_target(target, "target")
+    _need(design, "plant", "the hardware the C is generated for")
+    return with_manifest(_generate(design, t.name))
+
+
+def write_files(files: dict[str, bytes], folder, *, force: bool = False) -> bool:
+    """Make ``folder`` hold exactly ``files`` (atomic swap; returns False when it already did).
+
+    A folder with files codegen did not write, or edited since, is refused unless ``force``
+    (then files of the same names are replaced and the others left alone; nothing is deleted).
+    """
+    from codegen.emit.writer import MANIFEST, write_tree
+
+    return write_tree(Path(folder), {k: v for k, v in files.items() if k != MANIFEST}, force=force)
+
+
+def build(design: Design, target: str, out="generated", *, force: bool = False) -> Path:
+    """Generate and write ``out/<design>/<target>/``; returns the folder."""
+    folder = Path(out) / design.name / numeric_target(target, "target").name
+    write_files(generate(design, target), folder, force=force)
+    return folder
+
+
+@dataclass(frozen=True)
+class VerifyResult:
+    """The verdict of :func:`verify`.
+
+    Attributes
+    ----------
+    target : str
+    on : {"host", "qemu"}
+    steps_compared : int
+        Control steps compared over all runs (and parts and optimization levels on QEMU).
+    mismatches : int
+        Steps whose output (DAC code, force bits or state) differ.
+    runs : list
+        One comparison per run (:class:`codegen.proof.equivalence.RunComparison`, or
+        :class:`codegen.proof.cortex_m.TargetRun` on QEMU), each with ``to_dict()``.
+    """
+
+    target: str
+    on: str
+    steps_compared: int
+    mismatches: int
+    runs: list = field(default_factory=list, repr=False)
+
+    @property
+    def identical(self) -> bool:
+        return self.mismatches == 0
+
+    def to_dict(self) -> dict:
+        return {"target": self.target, "on": self.on, "steps_compared": self.steps_compared,
+                "mismatches": self.mismatches, "identical": self.identical,
+                "runs": [r.to_dict() for r in self.runs]}
+
+
+def _check_loop_design(design: Design, what: str) -> None:
+    if design.plant is None or design.controller is None:
+        raise DesignError(Problem("plant", Problem.MISSING, f"a [plant] and a [controller] table ({what} needs a plant)"))
+
+
+def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "host",
+           opts: tuple[str, ...] = ("-O2", "-Os"), progress=None) -> VerifyResult:
+    """Prove the generated C bit for bit equal to the Python reference, in closed loop.
+
+    Parameters
+    ----------
+    design : Design
+    target : {"float32", "float64", "q31", "q15"}
+    duration_s : float
+        Length of each closed-loop run (s), > 0 and <= 3600.
+    on : {"host", "qemu"}
+        The C compiled for this machine through cffi, both driving the nonlinear plant; or the
+        traces of those runs replayed on the emulated Cortex-M parts of the target (and on a host
+        build of the same sources).
+    opts : tuple of str
+        QEMU only: optimization levels of the image.
+    progress : callable, optional
+        Called with each run's comparison as it finishes.
+    """
+    t = numeric_target(target, "target")
+    problems = []
+    if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and 0 < duration_s <= 3600):
+        problems.append(Problem("duration_s", duration_s, "a number > 0 and <= 3600 (s)"))
+    if on not in ("host", "qemu"):
+        problems.append(Problem("on", on, "'host' or 'qemu'"))
+    if on == "qemu" and (not opts or any(o not in ("-O2", "-Os") for o in opts)):
+        problems.append(Problem("opts", opts, "one or more of '-O2', '-Os'"))
+    if problems:
+        raise DesignError(problems)
+    _check_loop_design(design, "verify")
+    if on == "host":
+        from codegen.proof.controllers import c_controller_factory, make_controller
+        from codegen.proof.equivalence import run_equivalence
+
+        make_c = c_controller_factory(design, t.name)
+        runs = run_equivalence(design, lambda: make_controller(design, target=t.name), make_c, t.name, duration_s,
+                               progress)
+        return VerifyResult(t.name, "host", sum(r.steps for r in runs),
+                            sum(r.code_mismatches + r.force_mismatches + r.state_mismatches for r in runs), runs)
+    import tempfile
+
+    from codegen import targets
+    from codegen.errors import ToolchainError
+    from codegen.proof.cortex_m import record_trace, replay_reference, run_on_target
+
+    ok, why = targets.toolchain_available()
+    if not ok:
+        raise ToolchainError(why)
+    trace = record_trace(design, t.name, duration_s)
+    expected = replay_reference(design, trace)
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="codegen-qemu-") as tmp:
+        for part in t.parts:
+            for opt in opts:
+                r = run_on_target(design, t.name, part, opt, trace, expected, Path(tmp) / f"{part}{opt}")
+                runs.append(r)
+                if progress is not None:
+                    progress(r)
+    return VerifyResult(t.name, "qemu", sum(r.steps for r in runs),
+                        sum(r.mismatches_vs_reference + r.mismatches_vs_host for r in runs), runs)
+
+
+# ------------------------------------------------------------------ closed loop
+def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, controller: str = "reference",
+             target: str = "float64", duration_s: float | None = None, amplitude_m: float | None = None,
+             variant: str | None = None):
+    """Run the closed loop on the nonlinear plant.
+
+    Parameters
+    ----------
+    design : Design
+    scenario : {"step", "square", "operator"}
+    shaper : bool
+        Drive the loop with the shaped reference (needs a [shaper] table).
+    controller : {"reference", "c"}
+        The Python reference, or the generated C compiled through cffi.
+    target : {"float32", "float64", "q31", "q15"}
+    duration_s, amplitude_m : float, optional
+        Length of the run (s) and reference amplitude (m); default the design's [simulation].
+    variant : {"paper", "relative"}, optional
+        Plant model variant; default the design's.
+
+    Returns
+    -------
+    firmware_sim.harness.SimResult
+        Arrays (``t``, ``states``, ``payload_m``, ``force_n``, ``codes``, ...), ``metrics`` and
+        ``summary()`` (settling time, overshoot, peak force), ``plot(path)``.
+
+    Examples
+    --------
+    >>> import codegen
+    >>> run = codegen.simulate(codegen.load_design(), "step", shaper=True, duration_s=5.0)
+    >>> run.t.shape, round(run.summary()["max_abs_u"], 3) > 0
+    ((5000,), True)
+    """
+    from codegen.proof.controllers import KINDS, make_controller
+    from firmware_sim.harness import simulate as _simulate
+    from firmware_sim.scenarios import make_scenario
+
+    t = numeric_target(target, "target")
+    problems = []
+    if scenario not in SCENARIOS:
+        problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}"))
+    if controller not in KINDS:
+        problems.append(Problem("controller", controller, f"one of {', '.join(KINDS)}"))
+    if variant is not None and variant not in ("paper", "relative"):
+        problems.append(Problem("variant", variant, "'paper' or 'relative'"))
+    if design.plant is not None:
+        ref = design.limits.reference_range_m
+        reach = max(-ref[0], ref[1])
+        if amplitude_m is not None and not (_finite(amplitude_m) and 0 < amplitude_m <= reach):
+            problems.append(Problem("amplitude_m", amplitude_m,
+                                    f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)"))
+        period = design.sampling.control_period_s
+        longest = MAX_SIMULATION_STEPS * period
+        if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
+            problems.append(Problem("duration_s", duration_s,
+                                    f"a number > 0 and <= {longest:g} (s: at most {MAX_SIMULATION_STEPS} control "
+                                    f"periods of {period:g} s)"))
+    if design.plant is None or design.controller is None:
+        problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (simulate needs a plant)"))
+    if shaper and design.shaper is None:
+        problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (needed by shaper=True)"))
+    if problems:
+        raise DesignError(problems)
+    sim = design.simulation
+    sc = make_scenario(scenario, period_s=design.sampling.control_period_s, duration_s=duration_s or sim.duration_s,
+                       amplitude_m=amplitude_m or sim.amplitude_m, square_period_s=sim.square_period_s)
+    return _simulate(design, make_controller(design, kind=controller, target=t.name), sc, shaper=shaper,
+                     variant=variant)
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:
+    """The report ``codegen design --json`` prints (plant, QFT, modes, shaper, discretization, fixed point)."""
+    from codegen.review import design_report as _design_report
+
+    if loop_shape not in ("file", "auto"):
+        raise DesignError(Problem("loop_shape", loop_shape, "'file' or 'auto'"))
+    if loop_shape == "auto":
+        _need(design, "qft", "the QFT problem to synthesize for")
+    return _design_report(design, loop_shape=loop_shape, plot_dir=plot_dir)
+

@@ -1,0 +1,167 @@
+"""The Python API (``import codegen``): the whole flow, python-control objects in and out, field-named errors.
+
+Issue 12, item 2. Run on every shipped design where the step applies.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+import codegen
+from codegen.design import builtin_design_names
+from codegen.errors import BuildError, DesignError
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGNS = [f"builtin:{n}" for n in builtin_design_names()]
+
+
+def _lines(exc) -> list[str]:
+    return exc.value.lines()
+
+
+def test_every_api_name_resolves():
+    for name in codegen.__all__:
+        assert getattr(codegen, name) is not None, name
+    with pytest.raises(AttributeError):
+        codegen.no_such_thing  # noqa: B018
+
+
+def test_api_names_are_not_shadowed_by_submodules():
+    """A sub-module of the same name would replace the function once imported (``import codegen.x``)."""
+    import pkgutil
+
+    subs = {m.name for m in pkgutil.iter_modules(codegen.__path__)}
+    assert not subs & set(codegen.__all__), subs & set(codegen.__all__)
+
+
+def test_import_codegen_is_light():
+    code = ("import sys, codegen; heavy = [m for m in ('scipy', 'sympy', 'matplotlib', 'control', 'cffi', 'jinja2', "
+            "'numpy') if m in sys.modules]; print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("source", DESIGNS)
+def test_design_text_round_trips(source):
+    d = codegen.load_design(source)
+    again = codegen.design_from_text(codegen.design_text(d))
+    assert again.document == d.document
+    assert (again.controller, again.prefilter, again.plant, again.qft is None) == \
+           (d.controller, d.prefilter, d.plant, d.qft is None)
+
+
+@pytest.mark.parametrize("source", DESIGNS)
+def test_make_design_from_keywords_is_the_same_design(source):
+    d = codegen.load_design(source)
+    sections = {k: v for k, v in d.document.items() if k != "design"}
+    made = codegen.make_design(d.name, description=d.document["design"].get("description"), **sections)
+    assert made.document == d.document and made.source == "<python>"
+    assert made.controller == d.controller and made.prefilter == d.prefilter
+    if d.plant is not None:
+        # the C differs only in the provenance: the source label and the hash of the design's text
+        for target in codegen.NUMERIC_TARGETS:
+            a, b = codegen.generate(d, target), codegen.generate(made, target)
+            assert set(a) == set(b)
+            name = f"{d.name}_{codegen.numeric_target(target).suffix}.c"
+            strip = re.compile(rb"^.*(sha256|design file|source).*$", re.M | re.I)
+            assert strip.sub(b"", a[name]) == strip.sub(b"", b[name])
+
+
+def test_make_design_validates_like_a_file():
+    base = codegen.load_design()
+    with pytest.raises(DesignError) as exc:
+        codegen.make_design(base=base, sampling={"control_period_s": -1.0})
+    assert any(line.startswith("sampling.control_period_s: got -1.0, expected") for line in _lines(exc))
+    with pytest.raises(DesignError) as exc:
+        codegen.make_design(base=base, limits=[1, 2])
+    assert _lines(exc)[0].startswith("limits: got [1, 2], expected a table")
+
+
+def test_python_control_objects_in_and_out():
+    base = codegen.load_design()
+    G = control.tf([1955.8085, 1955.8085 * 1.616], np.polymul([1, 17.46], [1, 29.17]))
+    F = control.ss(control.tf([6.0688], [1, 6.069]))           # a StateSpace where a TF is expected
+    d = codegen.with_controller(base, G, F)
+    np.testing.assert_allclose(d.controller.num, base.controller.num, rtol=1e-12)
+    np.testing.assert_allclose(d.prefilter.den, base.prefilter.den, rtol=1e-12)
+    back = d.controller.to_control()
+    assert isinstance(back, control.TransferFunction)
+    np.testing.assert_allclose(control.evalfr(back, 2j), control.evalfr(G, 2j), rtol=1e-12)
+    # the QFT check takes python-control objects and gives what it gives for TF
+    a = codegen.check_qft(base, G, F)
+    b = codegen.check_qft(base)
+    assert a.meets() == b.meets()
+    assert a.worst_case_db() == pytest.approx(b.worst_case_db(), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("bad,why", [
+    (control.tf([[[1]], [[1]]], [[[1, 1]], [[1, 2]]]), "a 2x1 system"),
+    (control.tf([1], [1, 0.5], 0.01), "a discrete-time system"),
+    ("1/(s+1)", "'1/(s+1)'"),
+    (([1], [0, 0]), "a nonzero denominator"),
+])
+def test_bad_transfer_functions_are_one_field_line(bad, why):
+    with pytest.raises(DesignError) as exc:
+        codegen.with_controller(codegen.load_design(), controller=bad)
+    (line,) = _lines(exc)
+    assert line.startswith("controller: got ") and why in line, line
+
+
+def test_errors_name_arguments_not_flags():
+    d = codegen.load_design()
+    cases = [
+        (lambda: codegen.verify(d, "float32", duration_s=-1.0), "duration_s: got -1.0"),
+        (lambda: codegen.verify(d, "float32", on="board"), "on: got 'board'"),
+        (lambda: codegen.simulate(d, amplitude_m=99.0), "amplitude_m: got 99.0"),
+        (lambda: codegen.simulate(d, "ramp"), "scenario: got 'ramp'"),
+        (lambda: codegen.generate(d, "q7"), "target: got 'q7'"),
+        (lambda: codegen.design_report(d, loop_shape="magic"), "loop_shape: got 'magic'"),
+        (lambda: codegen.design_shaper(codegen.load_design("builtin:qft_example")), "shaper: missing"),
+    ]
+    for call, start in cases:
+        with pytest.raises((DesignError, BuildError)) as exc:
+            call()
+        assert _lines(exc)[0].startswith(start), (_lines(exc), start)
+        assert not any("--" in line.split(":")[0] for line in _lines(exc))
+
+
+def test_no_library_message_names_a_flag():
+    """Outside the CLI (cli.py, commands/), no Problem or BuildError text starts with a ``--flag``."""
+    pattern = re.compile(r"""(Problem\(\s*f?["']--|Error\(\s*f?["']--[a-z-]+:)""")
+    hits = []
+    for path in sorted((ROOT / "codegen").rglob("*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        if rel == "codegen/cli.py" or rel.startswith("codegen/commands/"):
+            continue
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            if pattern.search(line):
+                hits.append(f"{rel}:{i}: {line.strip()}")
+    assert not hits, "\n".join(hits)
+
+
+def test_generate_write_and_build(tmp_path):
+    d = codegen.load_design()
+    files = codegen.generate(d, "float64")
+    assert "codegen-manifest.sha256" in files
+    folder = codegen.build(d, "float64", tmp_path)
+    assert folder == tmp_path / "pendulum" / "float64"
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == files
+    assert codegen.write_files(files, folder) is False          # already holds them
+    committed = ROOT / "generated" / "pendulum" / "float64"
+    assert {p.name: p.read_bytes() for p in committed.iterdir()} == files
+
+
+def test_verify_and_simulate_return_results():
+    d = codegen.load_design()
+    v = codegen.verify(d, "q15", duration_s=2.0)
+    assert v.identical and v.steps_compared > 0 and v.to_dict()["mismatches"] == 0
+    run = codegen.simulate(d, "step", shaper=True, duration_s=4.0, controller="c", target="float32")
+    assert run.t.shape == run.payload_m.shape == (4000,)
+    assert run.summary()["max_abs_u"] > 0
