@@ -74,6 +74,26 @@ def _tf_table(value, name: str) -> dict:
     return {"num": list(tf.num), "den": list(tf.den)}
 
 
+def _is_system(value) -> bool:
+    return isinstance(value, TF) or (type(value).__module__ or "").split(".")[0] == "control"
+
+
+def _tables_from_systems(value, path: str):
+    """The section with every transfer-function object in it written as its ``{num, den}`` table.
+
+    A ``control.TransferFunction``, ``control.StateSpace`` or :class:`~codegen.lti.TF` may stand
+    wherever a design file has a transfer-function table: ``qft.plant`` (a plant without
+    uncertain parameters), ``qft.sensor``, a spec's ``weight``, the tracking bounds, ...
+    """
+    if _is_system(value):
+        return _tf_table(value, path)
+    if isinstance(value, dict):
+        return {k: _tables_from_systems(v, f"{path}.{k}") for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_tables_from_systems(v, f"{path}[{i}]") for i, v in enumerate(value)]
+    return value
+
+
 def make_design(name: str | None = None, *, base: Design | None = None, description: str | None = None,
                 **sections) -> Design:
     """A design from keyword arguments, validated exactly like a design file.
@@ -90,7 +110,8 @@ def make_design(name: str | None = None, *, base: Design | None = None, descript
         ``sensor``, ``actuator``, ``limits``, ``simulation``, ``qft``, ``shaper``, ``fixed_point``),
         each as the table it is in a design file. ``controller`` and ``prefilter`` also take a
         ``control.TransferFunction``, a ``control.StateSpace``, a :class:`~codegen.lti.TF` or a
-        ``(num, den)`` pair. ``None`` removes a section.
+        ``(num, den)`` pair, and such objects may stand for any transfer-function table inside a
+        section (``qft={"plant": control.ss(...), ...}``). ``None`` removes a section.
 
     Returns
     -------
@@ -118,7 +139,7 @@ def make_design(name: str | None = None, *, base: Design | None = None, descript
         elif key in ("controller", "prefilter"):
             document[key] = _tf_table(value, key)
         elif isinstance(value, dict):
-            document[key] = copy.deepcopy(value)
+            document[key] = _tables_from_systems(copy.deepcopy(value), key)
         else:
             raise DesignError(Problem(key, value, "a table (dict) of design-file keys"))
     try:

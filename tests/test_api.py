@@ -165,3 +165,18 @@ def test_verify_and_simulate_return_results():
     run = codegen.simulate(d, "step", shaper=True, duration_s=4.0, controller="c", target="float32")
     assert run.t.shape == run.payload_m.shape == (4000,)
     assert run.summary()["max_abs_u"] > 0
+
+
+def test_state_space_where_a_plant_is_expected():
+    """A python-control plant (here a StateSpace) stands for [qft.plant], a TF for a spec's weight."""
+    base = codegen.load_design("builtin:qft_example")
+    P = control.ss(control.tf([10.0], [0.02, 1.02, 1.0]))
+    qft = dict(base.document["qft"])
+    qft["plant"] = P
+    qft["specs"] = {**qft["specs"], "output_disturbance": {"weight": control.tf([2.0, 0.0], [1.0, 4.0])}}
+    d = codegen.make_design("fixed_motor", base=base, qft=qft)
+    assert d.qft.plant.names == []
+    w = np.logspace(-1, 2, 7)
+    np.testing.assert_allclose(d.qft.plant.nominal().freqresp(w), [control.evalfr(P, 1j * x) for x in w], rtol=1e-10)
+    report = codegen.check_qft(d)
+    assert set(report.meets()) == {"stability", "output_disturbance", "tracking", "control_effort"}
