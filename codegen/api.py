@@ -334,11 +334,11 @@ def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "
     t = numeric_target(target, "target")
     problems = []
     if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and 0 < duration_s <= 3600):
-        problems.append(Problem("duration_s", duration_s, "a number > 0 and <= 3600 (s)"))
+        problems.append(Problem("duration_s", duration_s, "a number > 0 and <= 3600 (s)", argument=True))
     if on not in ("host", "qemu"):
-        problems.append(Problem("on", on, "'host' or 'qemu'"))
+        problems.append(Problem("on", on, "'host' or 'qemu'", argument=True))
     if on == "qemu" and (not opts or any(o not in ("-O2", "-Os") for o in opts)):
-        problems.append(Problem("opts", opts, "one or more of '-O2', '-Os'"))
+        problems.append(Problem("opts", opts, "one or more of '-O2', '-Os'", argument=True))
     if problems:
         raise DesignError(problems)
     _check_loop_design(design, "verify")
@@ -414,23 +414,23 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
     t = numeric_target(target, "target")
     problems = []
     if scenario not in SCENARIOS:
-        problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}"))
+        problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}", argument=True))
     if controller not in KINDS:
-        problems.append(Problem("controller", controller, f"one of {', '.join(KINDS)}"))
+        problems.append(Problem("controller", controller, f"one of {', '.join(KINDS)}", argument=True))
     if variant is not None and variant not in ("paper", "relative"):
-        problems.append(Problem("variant", variant, "'paper' or 'relative'"))
+        problems.append(Problem("variant", variant, "'paper' or 'relative'", argument=True))
     if design.plant is not None:
         ref = design.limits.reference_range_m
         reach = max(-ref[0], ref[1])
         if amplitude_m is not None and not (_finite(amplitude_m) and 0 < amplitude_m <= reach):
             problems.append(Problem("amplitude_m", amplitude_m,
-                                    f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)"))
+                                    f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)", argument=True))
         period = design.sampling.control_period_s
         longest = MAX_SIMULATION_STEPS * period
         if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
             problems.append(Problem("duration_s", duration_s,
                                     f"a number > 0 and <= {longest:g} (s: at most {MAX_SIMULATION_STEPS} control "
-                                    f"periods of {period:g} s)"))
+                                    f"periods of {period:g} s)", argument=True))
     if design.plant is None or design.controller is None:
         problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (simulate needs a plant)"))
     if shaper and design.shaper is None:
@@ -453,7 +453,7 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
     from codegen.review import design_report as _design_report
 
     if loop_shape not in ("file", "auto"):
-        raise DesignError(Problem("loop_shape", loop_shape, "'file' or 'auto'"))
+        raise DesignError(Problem("loop_shape", loop_shape, "'file' or 'auto'", argument=True))
     if loop_shape == "auto":
         _need(design, "qft", "the QFT problem to synthesize for")
     return _design_report(design, loop_shape=loop_shape, plot_dir=plot_dir)

@@ -58,9 +58,15 @@ def _option_names(p: argparse.ArgumentParser, extra: dict[str, str]) -> dict[str
     return {**names, **extra}
 
 
-def _cli_line(line: str, options: dict[str, str]) -> str:
-    name, sep, rest = line.partition(": ")
-    return f"{options[name]}{sep}{rest}" if sep and name in options else line
+def _cli_lines(exc: DesignError | BuildError, options: dict[str, str]) -> list[str]:
+    """The error's lines, its argument problems under the command line's names for them."""
+    from dataclasses import replace
+
+    problems = getattr(exc, "problems", None)
+    if not problems:
+        return exc.lines()
+    return [replace(p, path=options[p.path]).line() if p.argument and p.path in options else p.line()
+            for p in problems]
 
 
 def _print_json(obj) -> None:
@@ -92,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run_command(args)
     except (DesignError, BuildError) as exc:
-        for line in exc.lines():
-            print(f"codegen {args.command}: {_cli_line(line, args._options)}", file=sys.stderr)
+        for line in _cli_lines(exc, args._options):
+            print(f"codegen {args.command}: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except ToolchainError as exc:
         print(f"codegen {args.command}: {exc}", file=sys.stderr)

@@ -29,11 +29,15 @@ class Problem:
     expected : str
         What a valid value looks like, with units, for example
         ``"a number > 0 (kg)"``.
+    argument : bool
+        ``path`` names a function argument (``duration_s``), not a design field: a front end may
+        show it under its own name (the command line shows ``--duration``).
     """
 
     path: str
     value: object
     expected: str
+    argument: bool = False
 
     MISSING = _MISSING
 
@@ -86,8 +90,10 @@ class BuildError(ValueError):
     a signal. The message is one line naming the field and the numbers.
     """
 
+    problems: list[Problem] | None = None   # set when the error is about a function argument
+
     def lines(self) -> list[str]:
-        return [str(self)]
+        return [p.line() for p in self.problems] if self.problems else [str(self)]
 
 
 class ToolchainError(RuntimeError):

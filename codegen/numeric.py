@@ -129,7 +129,8 @@ class UnknownTarget(BuildError):
 
     def __init__(self, field: str, value, expected: tuple[str, ...]):
         self.field, self.value, self.expected = field, value, expected
-        super().__init__(Problem(field, value, f"one of {', '.join(expected)}").line())
+        self.problems = [Problem(field, value, f"one of {', '.join(expected)}", argument=True)]
+        super().__init__(self.problems[0].line())
 
 
 def numeric_target(name: str | NumericTarget, field: str = "target", family: str | None = None) -> NumericTarget:

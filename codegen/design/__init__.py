@@ -79,7 +79,8 @@ def load_design(path: str | Path | None = None) -> Design:
     if path is None or (isinstance(path, str) and path.startswith("builtin:")):
         name = BUILTIN_DEFAULT if path is None else path.split(":", 1)[1]
         if name not in builtin_design_names():
-            raise DesignError(Problem("design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
+            raise DesignError(Problem("design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path",
+                                      argument=True))
         data = (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_bytes()
         return load_design_text(data, f"<builtin:{name}>")
     p = Path(path)

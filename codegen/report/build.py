@@ -82,15 +82,15 @@ def validate(design, options: ReportOptions) -> None:
     """Raise :class:`DesignError` listing every problem with the design or the options."""
     problems = []
     if options.target not in TARGETS:
-        problems.append(Problem("target", options.target, f"one of {', '.join(TARGETS)}"))
+        problems.append(Problem("target", options.target, f"one of {', '.join(TARGETS)}", argument=True))
     if not (isinstance(options.samples, int) and MIN_SAMPLES <= options.samples <= MAX_SAMPLES):
         problems.append(Problem("samples", options.samples, f"a whole number from {MIN_SAMPLES} to {MAX_SAMPLES:,} "
-                                                              f"(the report uses 1000 by default)"))
+                                                              f"(the report uses 1000 by default)", argument=True))
     if not (isinstance(options.workers, int) and 1 <= options.workers <= 64):
-        problems.append(Problem("workers", options.workers, "a whole number from 1 to 64"))
+        problems.append(Problem("workers", options.workers, "a whole number from 1 to 64", argument=True))
     v = options.verify_duration_s
     if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 600):
-        problems.append(Problem("verify_duration_s", v, "a number > 0 and <= 600 (s)"))
+        problems.append(Problem("verify_duration_s", v, "a number > 0 and <= 600 (s)", argument=True))
     if design.plant is None or design.controller is None:
         problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (the report runs "
                                                           "the closed loop)"))
