@@ -25,7 +25,7 @@ import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from codegen.errors import BuildError, ToolchainError
@@ -45,7 +45,7 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "codegen"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiler_version(cc: str) -> str:
     try:
         out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
@@ -66,7 +66,8 @@ class CModule:
 
 
 def build_module(name: str, cdef: str, source: str, *, sources: dict[str, str] | None = None,
-                 headers: dict[str, str] | None = None, include_dirs: tuple[str, ...] = (), extra_compile_args: tuple[str, ...] = (),
+                 headers: dict[str, str] | None = None, include_dirs: tuple[str, ...] = (),
+                 extra_compile_args: tuple[str, ...] = (),
                  extra_link_args: tuple[str, ...] = (), env: dict[str, str] | None = None) -> CModule:
     """Compile (or reuse) a cffi API-mode extension and import it.
 
@@ -93,8 +94,8 @@ def build_module(name: str, cdef: str, source: str, *, sources: dict[str, str] |
     cc = (env or {}).get("CC") or os.environ.get("CC", "gcc")
     flags = tuple(FLOAT_FLAGS) + tuple(extra_compile_args)
     h = hashlib.sha256()
-    for part in (name, cdef, source, repr(sorted(sources.items())), repr(sorted(headers.items())), repr(include_dirs), repr(flags),
-                 repr(extra_link_args), _compiler_version(cc), sys.version, cffi.__version__,
+    for part in (name, cdef, source, repr(sorted(sources.items())), repr(sorted(headers.items())), repr(include_dirs),
+                 repr(flags), repr(extra_link_args), _compiler_version(cc), sys.version, cffi.__version__,
                  repr(sorted((env or {}).items()))):
         h.update(part.encode())
         h.update(b"\0")

@@ -125,7 +125,8 @@ def format_text(report: dict) -> str:
                      f"G(z) poles {', '.join(_fmt_c(p) for p in dz['controller']['poles'])}; "
                      f"sampled loop {'stable' if sl['stable'] else 'UNSTABLE'} "
                      f"(max |z| {sl['design_grid_max_abs_pole']:.6f} over {sl['design_grid_plants']} design plants, "
-                     f"{sl['true_model_max_abs_pole']:.6f} on the true model over {len(sl['payload_masses_kg'])} payloads)")
+                     f"{sl['true_model_max_abs_pole']:.6f} on the true model over "
+                     f"{len(sl['payload_masses_kg'])} payloads)")
     if "closed_loop_modes" in report:
         lines.append("closed-loop modes (linearized plant with G):")
         for m in report["closed_loop_modes"]:

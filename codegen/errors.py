@@ -70,7 +70,7 @@ class DesignError(ValueError):
         super().__init__("\n".join(p.line() for p in self.problems))
 
     @classmethod
-    def single(cls, path: str, value: object, expected: str) -> "DesignError":
+    def single(cls, path: str, value: object, expected: str) -> DesignError:
         """Build an error for one field."""
         return cls([Problem(path, value, expected)])
 

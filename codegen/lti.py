@@ -43,7 +43,7 @@ class TF:
 
     # ----------------------------------------------------------- constructors
     @classmethod
-    def from_zpk(cls, zeros, poles, gain: float) -> "TF":
+    def from_zpk(cls, zeros, poles, gain: float) -> TF:
         """k * prod(s - z) / prod(s - p); complex roots must come in conjugate pairs."""
         num = np.real_if_close(gain * np.poly(np.asarray(zeros, dtype=complex)) if len(zeros) else np.array([gain]))
         den = np.real_if_close(np.poly(np.asarray(poles, dtype=complex)) if len(poles) else np.array([1.0]))
@@ -52,7 +52,7 @@ class TF:
         return cls(tuple(num.tolist()), tuple(den.tolist()))
 
     @classmethod
-    def gain(cls, k: float) -> "TF":
+    def gain(cls, k: float) -> TF:
         return cls((k,), (1.0,))
 
     # ------------------------------------------------------------- properties
@@ -94,7 +94,7 @@ class TF:
         """G(j w) for angular frequencies ``w`` (rad/s)."""
         return self(1j * np.asarray(w, dtype=float))
 
-    def __mul__(self, other: "TF") -> "TF":
+    def __mul__(self, other: TF) -> TF:
         """The series connection self * other."""
         return TF(tuple(np.polymul(self.num, other.num)), tuple(np.polymul(self.den, other.den)))
 
@@ -109,7 +109,7 @@ class TF:
         return {"num": list(self.num), "den": list(self.den)}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "TF":
+    def from_dict(cls, d: dict) -> TF:
         """Inverse of :meth:`to_dict`."""
         return cls(tuple(d["num"]), tuple(d["den"]))
 

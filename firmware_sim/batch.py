@@ -100,7 +100,7 @@ def _run_chunk(job):
                 np.maximum(over[:, mi], err * math.copysign(1.0, mv.size_m) / abs(mv.size_m) * 100.0,
                            out=over[:, mi])
     settle = np.full((n, len(moves)), np.nan)
-    for i, mv in enumerate(moves):
+    for i in range(len(moves)):
         lo = last_out[:, i]
         settled = lo < m_until[i] - 1
         settle[settled, i] = np.where(lo[settled] < 0, 0.0, (lo[settled] + 1 - m_start[i]) * T)

@@ -15,7 +15,7 @@ State: ``[x, theta1, theta2, x', theta1', theta2']`` (m, rad, m/s, rad/s).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 
 import numpy as np
@@ -90,14 +90,14 @@ class PlantKernel:
     coef_size: int
 
 
-@lru_cache(maxsize=None)
+@cache
 def plant_kernel(variant: str = "paper") -> PlantKernel:
     """Compile (or load from cache) the C plant of a variant."""
     mod = build_module(f"plant_{variant}", _CDEF, _c_source(variant))
     return PlantKernel(variant, mod.ffi, mod.lib, mod.lib.plant_state_size(), mod.lib.plant_coef_size())
 
 
-@lru_cache(maxsize=None)
+@cache
 def _mass_fn(variant: str):
     params = pendulum.symbols()[0]
     args = [params[n] for n in PendulumParameters.names()]
@@ -111,7 +111,7 @@ def coefficients(params: PendulumParameters, variant: str) -> np.ndarray:
     return np.concatenate([np.asarray(values, dtype=float), minv.reshape(-1)])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _h_numpy(variant: str):
     params, q, qd, _, _ = pendulum.symbols()
     h, b = _h_and_b(variant)

@@ -119,7 +119,8 @@ def test_design_json_first_keys(capsys):
 
 def test_a_destabilizing_controller_is_one_line_not_a_traceback(tmp_path, capsys, builtin_text):
     # The shaper is designed from the closed loop's modes: an unstable loop has none to design for.
-    lines = _run_bad(tmp_path, capsys, _replace(builtin_text, "gain = 1955.8085", "gain = -1955.8085"), "--shaper", "on")
+    lines = _run_bad(tmp_path, capsys, _replace(builtin_text, "gain = 1955.8085", "gain = -1955.8085"),
+                     "--shaper", "on")
     assert len(lines) == 1 and ": controller:" in lines[0] and "stabilizes" in lines[0]
 
 

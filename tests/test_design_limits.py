@@ -124,7 +124,8 @@ def _qft_counts(design) -> tuple[int, int, int, int]:
     n = len(q.plant_grid())
     rows = n * n if q.spec("tracking") else n
     f = len(q.frequencies)
-    return rows * f, rows * f * len(q.phases_deg()), len(q.check_grid()), len(q.check_grid()) * len(dense_frequencies(q))
+    return (rows * f, rows * f * len(q.phases_deg()), len(q.check_grid()),
+            len(q.check_grid()) * len(dense_frequencies(q)))
 
 
 def _largest_accepted(text: str, old: str, template: str, values) -> tuple[int, str, str]:
@@ -192,7 +193,8 @@ def test_qft_extremes_run_within_the_budget_and_one_past_is_refused(what, tmp_pa
         freqs = ", ".join([repr(0.1 * 2000.0 ** (i / (n - 1))) for i in range(n - 1)] + ["200.0"])
         t = _sub(text, "frequencies_rad_s = [0.1, 0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 50.0, "
                        "100.0, 200.0]", f"frequencies_rad_s = [{freqs}]")
-        t = _sub(_sub(t, "template_points = 3 ", "template_points = 2 "), "template_points = 5 ", "template_points = 2 ")
+        t = _sub(_sub(t, "template_points = 3 ", "template_points = 2 "),
+                 "template_points = 5 ", "template_points = 2 ")
         assert _problems(t) == []
         past = _one_problem(t.replace(f"{freqs}]", f"{freqs}, 300.0]"), "qft.frequencies_rad_s")
     design = load_design_text(t.encode(), "x.toml")
@@ -239,8 +241,10 @@ def test_control_period_and_steps_at_their_limits():
     fast = _sub(text, "control_period_s = 0.001", f"control_period_s = {lo!r}")
     lines = _problems(fast)
     assert any(ln.startswith("simulation.duration_s: ") for ln in lines), lines
-    assert all(ln.startswith(("simulation.duration_s: ", "controller.", "prefilter.", "shaper.")) for ln in lines), lines
-    _one_problem(_sub(text, "control_period_s = 0.001", f"control_period_s = {lo * 0.999!r}"), "sampling.control_period_s")
+    allowed = ("simulation.duration_s: ", "controller.", "prefilter.", "shaper.")
+    assert all(ln.startswith(allowed) for ln in lines), lines
+    _one_problem(_sub(text, "control_period_s = 0.001", f"control_period_s = {lo * 0.999!r}"),
+                 "sampling.control_period_s")
     longest = MAX_SIMULATION_STEPS * 0.001
     assert _problems(_sub(text, "duration_s = 30.0", f"duration_s = {longest!r}")) == []
     _one_problem(_sub(text, "duration_s = 30.0", f"duration_s = {longest * 1.001!r}"), "simulation.duration_s")

@@ -103,7 +103,8 @@ def test_a_pole_too_slow_for_the_sample_period_is_refused(tmp_path, capsys):
         load_design_text(text.encode(), "x.toml")
     except DesignError as exc:
         lines = exc.lines()
-    assert any(ln.startswith("prefilter.poles[0]: got -6.069") and f"{MIN_POLE_PERIOD_PRODUCT:g}" in ln for ln in lines), lines
+    assert any(ln.startswith("prefilter.poles[0]: got -6.069") and f"{MIN_POLE_PERIOD_PRODUCT:g}" in ln
+               for ln in lines), lines
 
 
 @pytest.mark.parametrize("old,new,path,words", [
@@ -269,7 +270,8 @@ def test_a_non_minimum_phase_prefilter_is_accepted(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("new,path,words", [
-    ("gain = -6.0688\nzeros = []\npoles = [-6.069]", "prefilter.gain", "F(0) = gain x prod(-zeros) / prod(-poles) = -0.999967"),
+    ("gain = -6.0688\nzeros = []\npoles = [-6.069]", "prefilter.gain",
+     "F(0) = gain x prod(-zeros) / prod(-poles) = -0.999967"),
     ("gain = 6.0688\nzeros = [1.0]\npoles = [-6.069]", "prefilter.gain", "give the gain the other sign"),
     ("gain = 6.0688\nzeros = [-2.0, 0.0]\npoles = [-6.069, -20.0]", "prefilter.zeros[1]", "zero at s = 0"),
     ("num = [6.0688, 0.0]\nden = [1.0, 6.069]", "prefilter.num", "F(0) = num(0) / den(0) > 0 (it is 0"),

@@ -227,7 +227,8 @@ def test_design_fifo_does_not_hang(tmp_path):
 
 def test_design_directory_missing_or_too_big(tmp_path, capsys):
     status, _, err = _cli(capsys, "design", "--design", str(tmp_path))
-    assert status == 2 and _one_line(err) == f"codegen design: {tmp_path}: got a directory, expected a regular design file"
+    assert status == 2 and _one_line(err) == (f"codegen design: {tmp_path}: got a directory, "
+                                              "expected a regular design file")
     status, _, err = _cli(capsys, "design", "--design", str(tmp_path / "nope.toml"))
     assert status == 2 and _one_line(err) == (f"codegen design: {tmp_path / 'nope.toml'}: got ENOENT (No such file "
                                               f"or directory), expected a readable design file")

@@ -114,7 +114,7 @@ def _independent_closed_loop(design, duration_s=30.0, amplitude=0.3):
         f = (code - act.zero_code) * act.newtons_per_code
         d = rhs(s, f)
         pay[k], acc[k], force[k] = row @ s[:3], row @ np.array(d[3:]), f
-        s = scipy.integrate.odeint(lambda y, t: rhs(y, f), s, [0.0, T], rtol=1e-10, atol=1e-12)[-1]
+        s = scipy.integrate.odeint(lambda y, t, f=f: rhs(y, f), s, [0.0, T], rtol=1e-10, atol=1e-12)[-1]
     t = np.arange(n) * T
     band = 0.03 * amplitude
     out = np.flatnonzero(np.abs(pay - amplitude) > band)

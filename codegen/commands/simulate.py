@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="reference trajectory (default: step)")
     p.add_argument("--amplitude", type=float, default=None, metavar="M",
                    help="step height / square amplitude / operator scale in m (default: the design's, 0.3)")
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="run length in s (default: the design's, 30)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="run length in s (default: the design's, 30)")
     p.add_argument("--shaper", choices=("on", "off"), default="off", help="shape the reference (default: off)")
     p.add_argument("--controller", choices=CONTROLLERS, default="reference",
                    help="controller implementation: the Python reference, or the generated C compiled with cffi")
@@ -30,7 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", choices=("paper", "relative"), default=None,
                    help="plant model variant (default: the design's)")
     p.add_argument("--json", action="store_true", help="print one JSON object of metrics")
-    p.add_argument("--plot", metavar="FILE.png", default=None, help="write a PNG of payload position, reference and force")
+    p.add_argument("--plot", metavar="FILE.png", default=None,
+                   help="write a PNG of payload position, reference and force")
 
 
 def _check_args(args, design) -> None:
@@ -50,7 +52,8 @@ def _check_args(args, design) -> None:
     if args.plot is not None and not args.plot.lower().endswith(".png"):
         problems.append(Problem("--plot", args.plot, "a file name ending in .png"))
     if design.plant is None or design.controller is None:
-        problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (simulate needs a plant)"))
+        problems.append(Problem("plant", Problem.MISSING,
+                                "a [plant] and a [controller] table (simulate needs a plant)"))
     if args.shaper == "on" and design.shaper is None:
         problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (needed by --shaper on)"))
     if problems:
@@ -100,7 +103,8 @@ def run(args, out) -> int:
     summary["controller"] = args.controller
     summary["target"] = args.target
     if args.plot:
-        result.plot(args.plot, title=f"{design.name}: {args.scenario}, shaper {args.shaper}, {args.controller} {args.target}")
+        result.plot(args.plot,
+                    title=f"{design.name}: {args.scenario}, shaper {args.shaper}, {args.controller} {args.target}")
     if args.json:
         out(summary)
     else:

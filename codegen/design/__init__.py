@@ -48,7 +48,8 @@ def load_design_text(data: bytes, source: str) -> Design:
     except ValueError as exc:
         # tomllib converts integers with int(): one of more than sys.get_int_max_str_digits()
         # (4300) digits raises ValueError, not TOMLDecodeError.
-        raise DesignError(Problem(source, _first_line(exc), "valid TOML with integers of at most 4300 digits")) from None
+        raise DesignError(Problem(source, _first_line(exc),
+                                  "valid TOML with integers of at most 4300 digits")) from None
     except RecursionError:
         # tomllib parses nested arrays and inline tables recursively.
         raise DesignError(Problem(source, "arrays or inline tables nested too deeply",
@@ -78,7 +79,8 @@ def load_design(path: str | Path | None = None) -> Design:
     if path is None or (isinstance(path, str) and path.startswith("builtin:")):
         name = BUILTIN_DEFAULT if path is None else path.split(":", 1)[1]
         if name not in builtin_design_names():
-            raise DesignError(Problem("design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
+            raise DesignError(Problem("design", path,
+                                      f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
         data = (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_bytes()
         return load_design_text(data, f"<builtin:{name}>")
     p = Path(path)

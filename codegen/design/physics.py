@@ -150,9 +150,9 @@ def _check_prefilter_dc(prefilter: TF, table: Mapping, report: Report) -> bool:
         return True
     items = _root_items(table, "zeros")
     if items is None:                              # num/den form: the constant terms set F(0)
+        effect = "the payload never reaches the reference" if dc == 0 else "the payload moves against the reference"
         report("prefilter.num", list(prefilter.num),
-               f"a prefilter with a positive DC gain F(0) = num(0) / den(0) > 0 (it is {dc:.6g}: "
-               f"{'the payload never reaches the reference' if dc == 0 else 'the payload moves against the reference'})")
+               f"a prefilter with a positive DC gain F(0) = num(0) / den(0) > 0 (it is {dc:.6g}: {effect})")
         return False
     for i, item, z in items:
         if z == 0:

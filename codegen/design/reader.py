@@ -137,7 +137,8 @@ class Reader:
             return None
         return float(value)
 
-    def integer(self, key: str, *, unit: str = "", default=REQUIRED, ge=None, le=None, choices: Sequence[int] | None = None) -> int | None:
+    def integer(self, key: str, *, unit: str = "", default=REQUIRED, ge=None, le=None,
+                choices: Sequence[int] | None = None) -> int | None:
         """An integer, optionally bounded or from a fixed set."""
         if choices is not None:
             expected = "one of " + ", ".join(str(c) for c in choices)
@@ -169,7 +170,8 @@ class Reader:
             return None
         return value
 
-    def string(self, key: str, *, default=REQUIRED, choices: Iterable[str] | None = None, pattern: str | None = None, what: str = "a string") -> str | None:
+    def string(self, key: str, *, default=REQUIRED, choices: Iterable[str] | None = None, pattern: str | None = None,
+               what: str = "a string") -> str | None:
         """A string, optionally one of ``choices`` or matching ``pattern``."""
         choices = list(choices) if choices is not None else None
         if choices is not None:
@@ -220,7 +222,7 @@ class Reader:
         return value
 
     # ----------------------------------------------------------------- tables
-    def section(self, key: str, *, required: bool = True) -> "Reader | None":
+    def section(self, key: str, *, required: bool = True) -> Reader | None:
         """A sub-table as a child reader (``None`` if absent and optional, or not a table)."""
         expected = "a table"
         present, value = self._get(key, REQUIRED if required else None, expected)
@@ -233,7 +235,7 @@ class Reader:
         self._children.append(child)
         return child
 
-    def table_list(self, key: str, *, default=REQUIRED, min_len: int = 0) -> list["Reader"] | None:
+    def table_list(self, key: str, *, default=REQUIRED, min_len: int = 0) -> list[Reader] | None:
         """An array of tables (``[[key]]`` or a list of inline tables), one reader each."""
         expected = f"a list of {f'at least {min_len} ' if min_len else ''}tables"
         present, value = self._get(key, default, expected)

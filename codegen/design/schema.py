@@ -296,7 +296,8 @@ def _parse_sampling(r: Reader | None) -> SamplingSpec | None:
     if period is None or method is None:
         return None
     if prewarp is not None and prewarp >= 3.141592653589793 / period:
-        r.problem("prewarp_rad_s", prewarp, f"a frequency below the Nyquist frequency {3.141592653589793 / period:g} rad/s")
+        r.problem("prewarp_rad_s", prewarp,
+                  f"a frequency below the Nyquist frequency {3.141592653589793 / period:g} rad/s")
         return None
     return SamplingSpec(period, method, prewarp)
 
@@ -308,7 +309,7 @@ def _parse_encoder(r: Reader | None) -> EncoderSpec | None:
     quad = r.integer("quadrature", choices=(1, 2, 4))
     lead = r.number("lead_m_per_rev", unit="m per revolution", gt=0, le=RANGE_LIMIT_M)
     bits = r.integer("counter_bits", choices=(16, 32))
-    if None in (cpr, quad, lead, bits):
+    if cpr is None or quad is None or lead is None or bits is None:
         return None
     return EncoderSpec(cpr, quad, lead, bits)
 
@@ -320,7 +321,7 @@ def _parse_actuator(r: Reader | None) -> ActuatorSpec | None:
     bits = r.integer("dac_bits", ge=8, le=24)
     rng = r.number_list("dac_range_v", unit="V", min_len=2, max_len=2, increasing=True, ge=-1e3, le=1e3)
     gain = r.number("amplifier_gain_n_per_v", unit="N/V", ge=MAGNITUDE_RANGE[0], le=MAGNITUDE_RANGE[1])
-    if None in (limit, bits, rng, gain):
+    if limit is None or bits is None or rng is None or gain is None:
         return None
     spec = ActuatorSpec(limit, bits, (rng[0], rng[1]), gain)
     # The saturated force must be producible by the DAC in both directions.
@@ -369,7 +370,7 @@ def _parse_simulation(r: Reader | None, counter_bits: int | None) -> SimulationS
     sub = r.integer("rk4_substeps", default=d.rk4_substeps, ge=1, le=1000)
     top = (1 << counter_bits) - 1 if counter_bits else (1 << 32) - 1
     start = r.integer("encoder_start_count", unit="counts", default=d.encoder_start_count, ge=0, le=top)
-    if None in (duration, amplitude, period, sub, start):
+    if duration is None or amplitude is None or period is None or sub is None or start is None:
         return None
     return SimulationSpec(duration, amplitude, period, sub, start)
 
@@ -446,7 +447,8 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     fixed_point = parse_fixed_point(root.section("fixed_point", required=False))
 
     if plant_r is None and qft_r is None:
-        root.problems.append(Problem("plant", Problem.MISSING, "a [plant] table, or a [qft] table for a QFT-only design"))
+        root.problems.append(Problem("plant", Problem.MISSING,
+                                     "a [plant] table, or a [qft] table for a QFT-only design"))
     root.finish()
     # Fields against each other, each only when it parsed (a bad field is already reported);
     # a QFT-only design has no hardware, so its default sampling, sensor and limits are not checked.

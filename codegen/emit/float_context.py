@@ -32,8 +32,10 @@ def _state_fields(tables: ControllerTables, ctype: str) -> list[Field]:
     counter_t = "uint16_t" if tables.counter_bits == 16 else "uint32_t"
     position_t = "int32_t" if tables.counter_bits == 16 else "int64_t"
     fields = [
-        Field(ctype, "pre_z", 2 * len(tables.prefilter.sections), "prefilter DF2T states {z1, z2} per section (m)", True),
-        Field(ctype, "ctl_z", 2 * len(tables.controller.sections), "controller DF2T states {z1, z2} per section (N)", True),
+        Field(ctype, "pre_z", 2 * len(tables.prefilter.sections),
+              "prefilter DF2T states {z1, z2} per section (m)", True),
+        Field(ctype, "ctl_z", 2 * len(tables.controller.sections),
+              "controller DF2T states {z1, z2} per section (N)", True),
     ]
     if tables.shaper is not None:
         fields += [

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from functools import lru_cache
+from functools import cache
 
 import jinja2
 
@@ -75,7 +75,7 @@ def _finalize(value):
                     f"|fits(ctype, what) or |text, reals through codegen.emit.literals")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _env() -> jinja2.Environment:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
                              keep_trailing_newline=True, autoescape=False, finalize=_finalize)

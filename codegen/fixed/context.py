@@ -174,7 +174,8 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "runtime_files": ["cg_runtime.h", "cg_float_inline.inc", "cg_encoder.c", runtime],
         "description": comment_text(design.description) or design.name,
         "generator_version": __version__, "design_source": comment_text(source_label(design.source)),
-        "design_sha256": design.sha256, "runtime_version": RUNTIME_VERSION, "runtime_fixed_version": RUNTIME_FIXED_VERSION,
+        "design_sha256": design.sha256, "runtime_version": RUNTIME_VERSION,
+        "runtime_fixed_version": RUNTIME_FIXED_VERSION,
         "state_tag": f"{prefix}_state_{sfx}", "state_type": f"{prefix}_state_{sfx}_t",
         "fields": [f.to_dict() for f in fields], "state_bytes": struct_size(fields),
         "counter_bits": base.counter_bits,
@@ -198,7 +199,8 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "constants": constants, "max_code": ft.max_code, "dac_bits": act.dac_bits,
         "dac_text": f"{act.dac_range_v[0]:g} to {act.dac_range_v[1]:g} V, {act.amplifier_gain_n_per_v:g} N/V",
         "shaper": shaper, "shaper_doc": shaper_doc, "shaper_default": "true" if shaper else "false",
-        "period_literal": c_double(base.period_s, "sampling.control_period_s"), "period_text": f"{base.period_s * 1e3:g} ms",
+        "period_literal": c_double(base.period_s, "sampling.control_period_s"),
+        "period_text": f"{base.period_s * 1e3:g} ms",
         "ref_lo_text": f"{base.reference_range_m[0]:g}", "ref_hi_text": f"{base.reference_range_m[1]:g}",
         "x_lo_text": f"{base.travel_range_m[0]:g}", "x_hi_text": f"{base.travel_range_m[1]:g}",
         "flim_text": f"{base.force_limit_n:g}",
@@ -231,7 +233,8 @@ def check_quantized_loop(design: Design, ft: FixedTables) -> None:
         if p["radius_quantized"] >= 1.0 > p["radius_float64"]:
             raise BuildError(f"controller: got a closed loop unstable on {p['plant']} after {ft.target.name} "
                              f"quantization (pole radius {p['radius_quantized']:.9g}, float64 "
-                             f"{p['radius_float64']:.9g}), expected a quantized loop stable on every plant of the family")
+                             f"{p['radius_float64']:.9g}), expected a quantized loop stable on every plant "
+                             "of the family")
 
 
 def fixed_render_context(design: Design, target: str, tables=None) -> dict:

@@ -113,7 +113,8 @@ def split_section(s: Section) -> tuple[Section, ...]:
     crossed = abs(zeros[1] - poles[0]) + abs(zeros[0] - poles[1])
     pairs = [(f1, poles[0]), (f2, poles[1])] if straight <= crossed else [(f2, poles[0]), (f1, poles[1])]
     secs = [Section(float(c0), float(c1), 0.0, float(p), 0.0) for (c0, c1), p in pairs]
-    if impulse_l1([secs[1].b0, secs[1].b1], [1.0, -secs[1].a1]) < impulse_l1([secs[0].b0, secs[0].b1], [1.0, -secs[0].a1]):
+    if (impulse_l1([secs[1].b0, secs[1].b1], [1.0, -secs[1].a1])
+            < impulse_l1([secs[0].b0, secs[0].b1], [1.0, -secs[0].a1])):
         secs = secs[::-1]
     last = secs[1]
     secs[1] = Section(gain * last.b0, gain * last.b1, 0.0, last.a1, 0.0)

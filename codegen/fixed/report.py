@@ -137,7 +137,8 @@ def format_fixed_text(section: dict) -> list[str]:
                          f"bound {n['guaranteed_bound']:.5g}{peak_text}")
         st = t.get("stability")
         if st:
-            lines.append(f"    stability after quantization: sections {'stable' if st['sections_stable'] else 'UNSTABLE'}, "
+            lines.append("    stability after quantization: "
+                         f"sections {'stable' if st['sections_stable'] else 'UNSTABLE'}, "
                          f"loop {'stable' if st['loop_stable'] else 'UNSTABLE'} on {len(st['loop'])} plants "
                          f"(max pole radius {st['max_radius_quantized']:.6f}, float64 {st['max_radius_float64']:.6f})")
         acc = t.get("accuracy")

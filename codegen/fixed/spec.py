@@ -70,6 +70,6 @@ def parse_fixed_point(r: Reader | None) -> FixedPointSpec | None:
     force = r.number("force_resolution_n", unit="N", default=d.force_resolution_n, ge=1e-12, le=1e3)
     shift = r.integer("max_post_shift", unit="bits", default=d.max_post_shift, ge=0, le=12)
     feedback = r.boolean("error_feedback", default=d.error_feedback)
-    if None in (headroom, pos, force, shift, feedback):
+    if headroom is None or pos is None or force is None or shift is None or feedback is None:
         return None
     return FixedPointSpec(float(headroom), float(pos), float(force), int(shift), bool(feedback))

@@ -350,7 +350,8 @@ def _iterate(b: _Builder) -> tuple[dict, dict]:
                      f"within {MAX_ITERATIONS} iterations (they did not)")
 
 
-def _count_limit(base: ControllerTables, scale: Scale, reset: Scale, ref_lo: int, ref_hi: int, x_lo: int, x_hi: int) -> int:
+def _count_limit(base: ControllerTables, scale: Scale, reset: Scale, ref_lo: int, ref_hi: int, x_lo: int,
+                 x_hi: int) -> int:
     """Smallest L such that |counts| >= L puts the position outside [x_lo, x_hi] from every reset position."""
     x0_min = min(reset.apply(ref_lo), reset.apply(ref_hi))
     x0_max = max(reset.apply(ref_lo), reset.apply(ref_hi))
@@ -375,7 +376,8 @@ def _check_resolution(nodes, spec: FixedPointSpec, t: FixedTarget) -> None:
         if n.unit == "N" and n.fmt.lsb > spec.force_resolution_n:
             raise BuildError(f"fixed_point.force_resolution_n: got {spec.force_resolution_n:g}, expected a "
                              f"resolution >= {n.fmt.lsb:.3g} N, the LSB of the {t.name} {n.name} format {n.fmt.name} "
-                             f"for its guaranteed bound of {n.bound.total:.6g} N (or a smaller force range or headroom)")
+                             f"for its guaranteed bound of {n.bound.total:.6g} N "
+                             "(or a smaller force range or headroom)")
 
 
 def _check_sum(t: FixedTarget, worst: int, what: str, field: str, value) -> None:
@@ -404,10 +406,12 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     rf, xf, ef = b.fmt(fr["reference"]), b.fmt(fr["position"]), b.fmt(fr["error"])
     pre_fmts = [b.fmt(f) for f in fr["prefilter"]]
     ctl_fmts = [b.fmt(f) for f in fr["controller"]]
-    nodes = [Node("reference", "m", rf, res["reference"], "clamped reference, shaper delay lines and outputs, loop reference")]
+    nodes = [Node("reference", "m", rf, res["reference"],
+                  "clamped reference, shaper delay lines and outputs, loop reference")]
     for i, (f, nb) in enumerate(zip(pre_fmts, res["prefilter"])):
         last = i == len(pre_fmts) - 1
-        nodes.append(Node(f"prefilter[{i}]", "m", f, nb, "prefilter output y_F" if last else f"prefilter section {i} output"))
+        nodes.append(Node(f"prefilter[{i}]", "m", f, nb,
+                          "prefilter output y_F" if last else f"prefilter section {i} output"))
     nodes.append(Node("position", "m", xf, res["position"], "measured position x (and the position declared by reset)"))
     nodes.append(Node("error", "m", ef, res["error"], "error e = y_F - x"))
     for i, (f, nb) in enumerate(zip(ctl_fmts, res["controller"])):

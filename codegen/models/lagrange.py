@@ -94,7 +94,8 @@ class MechanicalSystem:
         """Coriolis and centrifugal terms: the part of each equation quadratic in qd."""
         zero_acc = {a: 0 for a in self.qdd}
         rows = []
-        for eq, gi, di, qi in zip(self.equations, self.gravity_forces(), self.damping_forces(), self.input_matrix.tolist()):
+        for eq, gi, di, qi in zip(self.equations, self.gravity_forces(), self.damping_forces(),
+                                  self.input_matrix.tolist()):
             forced = sum((-bij * u for bij, u in zip(qi, self.inputs)), sympy.Integer(0))
             rows.append(sympy.expand(eq.subs(zero_acc) - gi - di - forced))
         return sympy.Matrix(rows)

@@ -14,7 +14,7 @@ outputs slider position x (m), payload position (m) and payload acceleration
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy
@@ -28,7 +28,7 @@ STATE_NAMES = ("x", "theta1", "theta2", "x_dot", "theta1_dot", "theta2_dot")
 OUTPUT_NAMES = ("x", "payload_position", "payload_acceleration")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _matrix_functions(variant: str):
     """Lambdified (params...) -> M, C, K, B, payload row, derived once per variant."""
     sys_ = pendulum.system(variant)

@@ -27,7 +27,7 @@ position its own kinematics define.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
-from functools import lru_cache
+from functools import cache
 
 import sympy
 
@@ -88,7 +88,7 @@ class PendulumParameters:
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
-    def with_payload(self, mass: float, *, scale_inertia: bool) -> "PendulumParameters":
+    def with_payload(self, mass: float, *, scale_inertia: bool) -> PendulumParameters:
         """The same pendulum with another payload mass (kg); Jp scales with it if asked."""
         jp = self.Jp * mass / self.mp if scale_inertia else self.Jp
         return replace(self, mp=mass, Jp=jp)
@@ -98,7 +98,7 @@ class PendulumParameters:
         return [f.name for f in fields(cls)]
 
 
-@lru_cache(maxsize=None)
+@cache
 def symbols():
     """Shared sympy symbols: (params dict, q, qd, qdd, F)."""
     params = {n: sympy.Symbol(n, positive=True) for n in PendulumParameters.names()}
@@ -131,7 +131,7 @@ def _bodies(variant: str) -> list[Body]:
     ]
 
 
-@lru_cache(maxsize=None)
+@cache
 def system(variant: str = "paper") -> MechanicalSystem:
     """The symbolic equations of motion of a variant, by Lagrange's method."""
     p, q, qd, qdd, F = symbols()

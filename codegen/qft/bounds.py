@@ -66,7 +66,10 @@ def forbidden_pieces(table: ConstraintTable, u: np.ndarray, rows=None):
         los.append(lo)
         his.append(hi)
     width = max(x.shape[-1] for x in los)
-    pad = (lambda x: np.concatenate([x, np.full(x.shape[:-1] + (width - x.shape[-1],), np.inf)], axis=-1))
+
+    def pad(x):
+        return np.concatenate([x, np.full(x.shape[:-1] + (width - x.shape[-1],), np.inf)], axis=-1)
+
     return np.concatenate([pad(x) for x in los], axis=0), np.concatenate([pad(x) for x in his], axis=0)
 
 

@@ -61,7 +61,10 @@ class LoopGainProblem:
             beta.append(t.beta[rows].ravel())
             C.append(t.C[rows].ravel())
             fidx.append(np.repeat(rows, t.A.shape[1]))
-        cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))
+
+        def cat(xs, dt):
+            return np.concatenate(xs) if xs else np.zeros(0, dt)
+
         self.A, self.beta, self.C = cat(A, float), cat(beta, complex), cat(C, float)
         self.fidx = cat(fidx, int).astype(int)
         # Stability: closed-loop characteristic polynomials d_p d_h d_g + k n_p n_h n_g per plant.
@@ -88,7 +91,10 @@ class LoopGainProblem:
             los.append(lo)
             his.append(hi)
         width = max(x.shape[-1] for x in los)
-        pad = (lambda v: np.concatenate([v, np.full((v.shape[0], width - v.shape[1]), np.inf)], axis=1))
+
+        def pad(v):
+            return np.concatenate([v, np.full((v.shape[0], width - v.shape[1]), np.inf)], axis=1)
+
         return np.concatenate([pad(v) for v in los]), np.concatenate([pad(v) for v in his])
 
     def stable(self, x: np.ndarray, k: np.ndarray) -> np.ndarray:

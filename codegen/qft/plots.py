@@ -258,7 +258,8 @@ def plot_check(report, fig=None):
         if hi < w[-1]:
             ax.axvspan(hi, w[-1], color="0.85", alpha=0.6, lw=0, label="outside the band")
         ax.plot([chk.frequency_rad_s], [chk.worst_db], "kx", ms=8,
-                label=f"worst {chk.worst_db:.2f} dB ({'meets' if chk.meets else 'FAILS'}, margin {chk.margin_db:+.2f} dB)")
+                label=f"worst {chk.worst_db:.2f} dB ({'meets' if chk.meets else 'FAILS'}, "
+                      f"margin {chk.margin_db:+.2f} dB)")
         ax.set_title(SPEC_TITLES.get(name, name))
         ax.set_xlabel("frequency (rad/s)")
         ax.set_ylabel("magnitude (dB)")

@@ -359,6 +359,6 @@ class QftProblem:
             return configured
         return (self.frequencies[0] / 10.0, self.frequencies[-1] * 10.0)
 
-    def with_options(self, **changes) -> "QftProblem":
+    def with_options(self, **changes) -> QftProblem:
         """A copy with some fields replaced (``dataclasses.replace``)."""
         return replace(self, **changes)

@@ -229,7 +229,10 @@ def qft_text(section: dict) -> list[str]:
                      f"{c['frequency_rad_s']:.4g} rad/s, margin {c['margin_db']:+.3f} dB "
                      f"[{'meets' if c['meets'] else 'FAILS'} in {band[0]:g}-{band[1]:g} rad/s]{extra}")
     m = section["margins"]
-    fmt = (lambda v, u: "none" if v is None else f"{v:.2f} {u}")
+
+    def fmt(v, u):
+        return "none" if v is None else f"{v:.2f} {u}"
+
     lines.append(f"  nominal loop: GM {fmt(m['gain_margin_db'], 'dB')}, PM {fmt(m['phase_margin_deg'], 'deg')}, "
                  f"crossover {fmt(m['crossover_rad_s'], 'rad/s')}; every plant stable: "
                  f"{section['robust_stability']['stable']}")

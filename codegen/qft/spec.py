@@ -262,7 +262,8 @@ def _parse_qft_plant(r: Reader) -> UncertainPlant | None:
         with np.errstate(all="ignore"):
             cn, cd = plant.coefficients(samples)
     except Exception as exc:  # noqa: BLE001 - numpy cannot hold some exact values (a huge integer): one line
-        r.problem("num", list(num), f"expressions that evaluate to floats over the parameter box ({type(exc).__name__})")
+        r.problem("num", list(num),
+                  f"expressions that evaluate to floats over the parameter box ({type(exc).__name__})")
         return None
     if not (np.all(np.isfinite(cn)) and np.all(np.isfinite(cd))):
         # Interval arithmetic proved them finite as reals; sympy's rearranged float evaluation overflowed.
@@ -309,7 +310,8 @@ def _spec_tf_ok(r: Reader, key: str, tf: TF, w: np.ndarray, *, stable: bool) -> 
         return False
     with np.errstate(all="ignore"):
         mag = np.abs(tf.freqresp(w))
-    if not np.all(np.isfinite(mag)) or np.any(mag < 10 ** (-MAX_SPEC_DB / 20)) or np.any(mag > 10 ** (MAX_SPEC_DB / 20)):
+    if (not np.all(np.isfinite(mag)) or np.any(mag < 10 ** (-MAX_SPEC_DB / 20))
+            or np.any(mag > 10 ** (MAX_SPEC_DB / 20))):
         r.problem(key, tf.to_dict(), f"a transfer function within -{MAX_SPEC_DB:g} and +{MAX_SPEC_DB:g} dB at every "
                                      f"design frequency of the band")
         return False
@@ -427,7 +429,7 @@ def _parse_synthesis(r: Reader | None) -> SynthesisOptions | None:
     margin = r.number("margin_db", unit="dB", default=d.margin_db, ge=0, le=6)
     rounds = r.integer("max_rounds", default=d.max_rounds, ge=1, le=50)
     seed = r.integer("seed", default=d.seed, ge=0)
-    if structure is None or rng is False or None in (margin, rounds, seed):
+    if structure is None or rng is False or margin is None or rounds is None or seed is None:
         return None
     return SynthesisOptions(structure, rng, margin, rounds, seed)
 
@@ -474,7 +476,8 @@ def _within_budget(r: Reader, plant: UncertainPlant, freqs: list[float], tpoints
     if rows * len(freqs) * phases > MAX_BOUND_WORK:
         # Name the template when it is too large even at a 1 degree phase step, else the step.
         coarse = min(phases, int(round(prange[1] - prange[0])) + 1)
-        key, value = ("template_points", tpoints) if rows * len(freqs) * coarse > MAX_BOUND_WORK else ("phase_step_deg", pstep)
+        key, value = (("template_points", tpoints) if rows * len(freqs) * coarse > MAX_BOUND_WORK
+                      else ("phase_step_deg", pstep))
         r.problem(key, value,
                   f"a phase grid within the budget of {MAX_BOUND_WORK:g} constraint rows x frequencies x phases "
                   f"({phases} phases x {rows * len(freqs)} = {rows * len(freqs) * phases:g}); a larger step, "

@@ -230,7 +230,8 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
                        "worst_verified_margin_db": float(worst), "stable": chk.stability.stable,
                        "added_frequencies_rad_s": sorted(float(f) for f in new_f)})
         grid_plants = {tuple(np.round(s, 12)) for s in samples}
-        extra_plants = [check_samples[i] for i in set(new_p) if tuple(np.round(check_samples[i], 12)) not in grid_plants]
+        extra_plants = [check_samples[i] for i in set(new_p)
+                        if tuple(np.round(check_samples[i], 12)) not in grid_plants]
         if not new_f and not extra_plants and chk.stability.stable:
             break
         if not new_f and not extra_plants:

@@ -61,7 +61,8 @@ def differences(plant: dict, shaper: dict, loop: dict) -> list[dict]:
     })
     pr = d["printed_payload_position"]
     ov = d["other_variant"]
-    candidates = [sq["unshaped"]["settling_time_s"], pr["unshaped"]["settling_time_s"], ov["unshaped"]["settling_time_s"]]
+    candidates = [sq["unshaped"]["settling_time_s"], pr["unshaped"]["settling_time_s"],
+                  ov["unshaped"]["settling_time_s"]]
     longest = max((c for c in candidates if c is not None), default=None)
     rows.append({
         "topic": "unshaped 3 % settling time (square wave)",
@@ -71,7 +72,8 @@ def differences(plant: dict, shaper: dict, loop: dict) -> list[dict]:
         "why": f"with the payload position printed in the paper, x - l1 theta1 - (l1 + l2) theta2: "
                f"{fmt(pr['unshaped']['settling_time_s'], 3, 's')} (overshoot {pr['unshaped']['overshoot_pct']:.0f} %, "
                f"PAPER_NOTES item 2); on the '{ov['variant']}' variant: "
-               f"{fmt(ov['unshaped']['settling_time_s'], 3, 's')}. {_reach(longest, paper_reported('settling_time_unshaped_s'))}",
+               f"{fmt(ov['unshaped']['settling_time_s'], 3, 's')}. "
+               f"{_reach(longest, paper_reported('settling_time_unshaped_s'))}",
     })
     rows.append({
         "topic": "shaped 3 % settling time (square wave)",
@@ -97,7 +99,8 @@ def differences(plant: dict, shaper: dict, loop: dict) -> list[dict]:
         "topic": "RMS payload acceleration, unshaped over shaped",
         "paper_reported": f"{paper_reported('rms_accel_ratio_unshaped_to_shaped'):g}x (experiment, operator knob)",
         "this_project": f"{fmt(op.get('rms_accel_ratio_off_to_on'), 3)}x on the simulated operator trace (shaper "
-                        f"off against on), {fmt(ratio(sq['unshaped']['rms_payload_accel'], sq['shaped']['rms_payload_accel']), 3)}x "
+                        f"off against on), "
+                        f"{fmt(ratio(sq['unshaped']['rms_payload_accel'], sq['shaped']['rms_payload_accel']), 3)}x "
                         f"on the square wave",
         "why": "the paper's figure is measured by an accelerometer on the real pendulum with an operator's own "
                "knob trace; the ratio depends on how much of the window is spent moving, and on sensor noise "

@@ -33,7 +33,8 @@ KNOWN_BENCHMARKS = {
     "bench_simulator.py": ("simulator speed: one 30 s closed-loop run with the float64 Python reference, and a "
                            "1,000-plant batch (not the generated C's per-step cost)"),
     "bench_codegen.py": "generated C control step on the host against the dense shift-register shaper (ns/step)",
-    "bench_targets.py": "instructions per step, flash, RAM and stack on emulated Cortex-M parts, and the dense baseline",
+    "bench_targets.py": "instructions per step, flash, RAM and stack on emulated Cortex-M parts, and the dense "
+                        "baseline",
 }
 """Scripts of ``benchmarks/`` the report knows, and what they measure."""
 
@@ -190,7 +191,8 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
 
     what = dict(WANTED_FIGURES)
     host = {t: host_step_cost(design, t, host_steps) for t in ("float32", "float64")}
-    src = f"codegen.verify.bench.host_step_cost: {host_steps:,} steps timed inside C, best of 5 (benchmarks/bench_codegen.py)"
+    src = (f"codegen.verify.bench.host_step_cost: {host_steps:,} steps timed inside C, best of 5 "
+           "(benchmarks/bench_codegen.py)")
     out = [
         {"figure": "c_step_ns_float32", "what": what["c_step_ns_float32"],
          "value": host["float32"]["generated_ns_per_step"], "reason": "", "source": src},

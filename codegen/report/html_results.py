@@ -24,9 +24,12 @@ def loop_html(m: dict) -> str:
     rows = [
         ["3 % settling time (s)", fmt(u["settling_time_s"], 4), fmt(s["settling_time_s"], 4),
          fmt(ratio(s["settling_time_s"], u["settling_time_s"]), 3), f"{paper['settling_time_unshaped_s']:g}",
-         f"{paper['settling_time_shaped_s']:g}", fmt(paper["settling_time_shaped_s"] / paper["settling_time_unshaped_s"], 3)],
-        ["overshoot (%)", fmt(u["overshoot_pct"], 3), fmt(s["overshoot_pct"], 3), "", "not reported", "not reported", ""],
-        ["peak force |u| (N)", fmt(u["max_abs_u"], 4), fmt(s["max_abs_u"], 4), fmt(ratio(s["max_abs_u"], u["max_abs_u"]), 3),
+         f"{paper['settling_time_shaped_s']:g}",
+         fmt(paper["settling_time_shaped_s"] / paper["settling_time_unshaped_s"], 3)],
+        ["overshoot (%)", fmt(u["overshoot_pct"], 3), fmt(s["overshoot_pct"], 3), "", "not reported", "not reported",
+         ""],
+        ["peak force |u| (N)", fmt(u["max_abs_u"], 4), fmt(s["max_abs_u"], 4),
+         fmt(ratio(s["max_abs_u"], u["max_abs_u"]), 3),
          "", "", "less with shaping (no number)"],
         ["RMS payload acceleration (m/s^2)", fmt(u["rms_payload_accel"], 4), fmt(s["rms_payload_accel"], 4),
          fmt(ratio(s["rms_payload_accel"], u["rms_payload_accel"]), 3), "", "",
@@ -100,11 +103,13 @@ def payload_html(m: dict) -> str:
     nc = p["nominal_check"]
     out = [
         '<h2 id="payload">5. Uncertain payload</h2>',
-        f"<p>Payload mass {p['payload_mass_range_kg'][0]:g} to {p['payload_mass_range_kg'][1]:g} kg. Residual vibration "
+        f"<p>Payload mass {p['payload_mass_range_kg'][0]:g} to {p['payload_mass_range_kg'][1]:g} kg. "
+        "Residual vibration "
         "from the closed-loop modes of the linearized plant tracked over the range, each shaper designed at the "
         f"nominal modes; settling time from a step on the nonlinear plant (generated C, {p['sweep']['window_s']:g} s "
         f"runs) at {len(p['sweep']['payload_mass_kg'])} masses. {rec_text}</p>",
-        table(["shaper", "duration (s)", "worst V over the range (-)", "V <= tolerance", "3 % settling over the range (s)",
+        table(["shaper", "duration (s)", "worst V over the range (-)", "V <= tolerance",
+               "3 % settling over the range (s)",
                "not settled", "peak |u| max (N)"], rows, numeric=(1, 2, 4, 5, 6)),
         "".join(figure(f) for f in m["figures"].get("uncertain_payload", []) if f["name"] != "payload_monte_carlo.png"),
         f"<h3>Monte Carlo, {mc['samples']:,} samples</h3>",
@@ -142,7 +147,8 @@ def firmware_html(m: dict) -> str:
     brows = [[b["figure"], b["what"], fmt(b["value"], 4, "", "not measured"), b["reason"] or b.get("source", "")]
              for b in f["benchmarks"]["per_step"]]
     scripts = ", ".join(f"{s['script']} ({s['measures']})" for s in f["benchmarks"]["scripts"]) or "none found"
-    at10 = (f" At the paper's 10 ms shaper period the delay lines would hold {w['delay_line_samples_at_10ms']:,} samples "
+    at10 = (f" At the paper's 10 ms shaper period the delay lines would hold "
+            f"{w['delay_line_samples_at_10ms']:,} samples "
             f"({w['delay_line_bytes_at_10ms']:,} bytes)." if "delay_line_samples_at_10ms" in w else "")
     out = [
         '<h2 id="firmware">6. Firmware facts</h2>',
@@ -151,7 +157,8 @@ def firmware_html(m: dict) -> str:
         f"and {w['controller_sections']} controller biquad sections ({w['biquad_multiply_adds']} multiply-adds), "
         f"and every {w['shaper_update_every_control_steps']} step(s) a shaper update of {w['shaper_taps']} taps "
         f"({esc(w['shaper_structure'])}; the sparse form would take {w['sparse_taps']}); the shaper's delay lines "
-        f"are {w['shaper_delay_line_samples']:,} samples ({w['shaper_delay_line_bytes']:,} bytes) of the RAM.{at10}</p>",
+        f"are {w['shaper_delay_line_samples']:,} samples ({w['shaper_delay_line_bytes']:,} bytes) "
+        f"of the RAM.{at10}</p>",
         "<h3>Generated files</h3><p>Also written beside this page, in <code>generated/</code>.</p>",
         table(["file", "bytes", "kind", "sha256 (first 16)"], frows, numeric=(1,)),
         "<h3>Equivalence: generated C against the Python reference, closed loop</h3>",

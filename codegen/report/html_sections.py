@@ -32,7 +32,8 @@ def summary_html(m: dict) -> str:
          f"{fmt(c['step']['settling_shaped_s'], 3, 's')}, peak force {c['step']['peak_force_unshaped_n']:.3f} -> "
          f"{c['step']['peak_force_shaped_n']:.3f} N",
          badge(c["step"]["settling_ratio_holds"] and c["step"]["peak_force_lower_holds"])],
-        ["RMS payload acceleration, operator trace, off / on", f"{fmt(loop['operator'].get('rms_accel_ratio_off_to_on'), 3)}x "
+        ["RMS payload acceleration, operator trace, off / on",
+         f"{fmt(loop['operator'].get('rms_accel_ratio_off_to_on'), 3)}x "
          f"(paper, experiment: {m['paper_reported']['rms_accel_ratio_unshaped_to_shaped']['value']:g}x)", ""],
         [f"Monte Carlo, {mc['samples']:,} samples: settling median [5 %, 95 %]",
          f"unshaped {fmt(st_u.get('median'), 3)} [{fmt(st_u.get('p05'), 3)}, {fmt(st_u.get('p95'), 3)}] s; shaped "
@@ -105,7 +106,8 @@ def qft_html(m: dict) -> str:
            f"{fmt(mg.get('phase_margin_deg'), 3, 'deg')}, crossover {fmt(mg.get('crossover_rad_s'), 3, 'rad/s')}; "
            f"high-frequency gain of G {fmt(q.get('high_frequency_gain_db'), 4, 'dB')}. Robust stability: "
            f"{badge(bool(rs.get('stable')), 'every plant stable', 'unstable plants')} "
-           f"({rs.get('plants', '?')} plants, largest pole real part {fmt(rs.get('max_pole_real_part'), 3, '1/s')}).</p>"]
+           f"({rs.get('plants', '?')} plants, largest pole real part "
+           f"{fmt(rs.get('max_pole_real_part'), 3, '1/s')}).</p>"]
     if "comparison" in q:
         c = q["comparison"]
         out.append(f"<p>The paper's G: {fmt(c['file']['high_frequency_gain_db'], 4, 'dB')} at high frequency; "
@@ -129,7 +131,8 @@ def shaper_html(m: dict) -> str:
         worst = max(v["discrete"] for v in r["residual_vibration"])
         disc_rows.append([f"{r['period_s']:g}", r["method"], r["taps_sparse"], r["taps_cascade"], r["span_samples"],
                           f"{worst:.2e}"])
-    pub = ", ".join(f"{100 * v['vibration']:.3g} % at {v['wn_rad_s']:g} rad/s" for v in s["vibration_at_published_modes"])
+    pub = ", ".join(f"{100 * v['vibration']:.3g} % at {v['wn_rad_s']:g} rad/s"
+                    for v in s["vibration_at_published_modes"])
     pr = s["paper_reported"]
     out = [
         '<h2 id="shaper">3. The input shaper</h2>',

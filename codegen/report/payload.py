@@ -45,7 +45,7 @@ def study_window_s(design, unshaped_settling_s) -> float:
 
 
 def shown_shapers(table) -> list[tuple[str, tuple[str, ...]]]:
-    """``(label, types per mode)`` of the shapers the section compares: ZV, ZVD, EI, the recommendations, the design's."""
+    """``(label, types per mode)`` of the shapers compared: ZV, ZVD, EI, the recommendations, the design's."""
     n = len(table.design_modes)
     shown = [(t.upper(), (t,) * n) for t in ALWAYS_SHOWN]
     picks = [("recommended", table.recommendation.candidate if table.recommendation else None),
@@ -152,7 +152,7 @@ class PayloadResult:
 
 def compute_payload(design, sd, controllers, *, unshaped_settling_s, samples: int, seed: int, workers: int,
                     stream=None) -> PayloadResult:
-    """The section; ``controllers`` a ControllerCache (target of the sweep), progress of the Monte Carlo on ``stream``."""
+    """The section; ``controllers`` a ControllerCache (target of the sweep), Monte Carlo progress on ``stream``."""
     from codegen.controllers import make_controller
     from codegen.report.montecarlo import run_monte_carlo
     from codegen.shaper import shaper

@@ -76,12 +76,14 @@ def plot_paper_shaper(cl, path) -> None:
     fig, axes = new_figure(width=9.5, height=4.0)
     ax = axes[0, 0]
     first = cl.square["shaped"].scenario.moves[0]
-    runs = (("unshaped", cl.square["unshaped"], "C7"), ("this design's shaper (computed modes)", cl.square["shaped"], "C0"),
+    runs = (("unshaped", cl.square["unshaped"], "C7"),
+            ("this design's shaper (computed modes)", cl.square["shaped"], "C0"),
             ("paper's shaper (ZVD at published modes)", cl.paper_shaper, "C3"))
     for label, r, color in runs:
         keep = r.t < first.until_s
         st = r.metrics["moves"][0]["settling_time_s"]
-        ax.plot(*envelope(r.t[keep], r.payload_m[keep]), color=color, lw=1.2, label=f"{label}: settles {fmt(st, 3, 's', 'never')}")
+        ax.plot(*envelope(r.t[keep], r.payload_m[keep]), color=color, lw=1.2,
+                label=f"{label}: settles {fmt(st, 3, 's', 'never')}")
     band = 0.03 * abs(first.size_m)
     ax.axhspan(first.after_m - band, first.after_m + band, color="C2", alpha=0.15, lw=0, label="3 % band")
     unshaped_st = cl.square["unshaped"].metrics["moves"][0]["settling_time_s"]

@@ -50,7 +50,7 @@ class ImpulseSequence:
         object.__setattr__(self, "times", times)
 
     @classmethod
-    def from_arrays(cls, amplitudes, times) -> "ImpulseSequence":
+    def from_arrays(cls, amplitudes, times) -> ImpulseSequence:
         """Build from unsorted arrays: impulses are sorted by time (stable)."""
         a = np.asarray(amplitudes, dtype=float).reshape(-1)
         t = np.asarray(times, dtype=float).reshape(-1)
@@ -82,7 +82,7 @@ class ImpulseSequence:
         return all(a > 0 for a in self.amplitudes)
 
     # ---------------------------------------------------------------- helpers
-    def normalized(self) -> "ImpulseSequence":
+    def normalized(self) -> ImpulseSequence:
         """The same sequence scaled so that its amplitudes sum to 1 and shifted to start at 0 s."""
         total = self.total
         if total == 0:

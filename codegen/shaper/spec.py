@@ -124,7 +124,8 @@ class ShaperSpec:
 def _type_list(r: Reader, key: str, default, *, allow_single: bool):
     """A type name or a non-empty list of them; returns (tuple, is_list) or (None, None)."""
     expected = (f"a shaper type or a list of them, each one of {', '.join(repr(t) for t in TYPE_NAMES)}"
-                if allow_single else f"a non-empty list of shaper types, each one of {', '.join(repr(t) for t in TYPE_NAMES)}")
+                if allow_single
+                else f"a non-empty list of shaper types, each one of {', '.join(repr(t) for t in TYPE_NAMES)}")
     value = r.raw(key, default=default, expected=expected)
     if allow_single and isinstance(value, str) and value in TYPE_NAMES:
         return (value,), False
@@ -138,11 +139,13 @@ def _parse_options(r: Reader | None) -> ShaperOptions | None:
     d = ShaperOptions()
     if r is None:
         return d
-    ei = r.number("ei_vibration_tolerance", unit="-, fraction of the unshaped vibration", default=d.ei_vibration_tolerance, gt=0, lt=1)
+    ei = r.number("ei_vibration_tolerance", unit="-, fraction of the unshaped vibration",
+                  default=d.ei_vibration_tolerance, gt=0, lt=1)
     order = r.integer("zvdn_order", unit="zero derivatives", default=d.zvdn_order, ge=1, le=20)
     band = r.number("si_band_width", unit="-, relative to wn", default=d.si_band_width, gt=0, lt=2)
-    si_tol = r.number("si_vibration_tolerance", unit="-, fraction of the unshaped vibration", default=d.si_vibration_tolerance, gt=0, lt=1)
-    if None in (ei, order, band, si_tol):
+    si_tol = r.number("si_vibration_tolerance", unit="-, fraction of the unshaped vibration",
+                      default=d.si_vibration_tolerance, gt=0, lt=1)
+    if ei is None or order is None or band is None or si_tol is None:
         return None
     return ShaperOptions(ei, order, band, si_tol)
 
@@ -151,10 +154,11 @@ def _parse_robustness(r: Reader | None) -> RobustnessSpec | None:
     d = RobustnessSpec()
     if r is None:
         return d
-    tol = r.number("vibration_tolerance", unit="-, fraction of the unshaped vibration", default=d.vibration_tolerance, gt=0, lt=1)
+    tol = r.number("vibration_tolerance", unit="-, fraction of the unshaped vibration",
+                   default=d.vibration_tolerance, gt=0, lt=1)
     samples = r.integer("payload_samples", unit="payload masses", default=d.payload_samples, ge=2, le=1000)
     cands, _ = _type_list(r, "candidate_types", list(d.candidate_types), allow_single=False)
-    if None in (tol, samples, cands):
+    if tol is None or samples is None or cands is None:
         return None
     return RobustnessSpec(tol, samples, cands)
 
@@ -167,7 +171,7 @@ def _parse_modes(r: Reader) -> tuple[ShaperMode, ...] | None:
     for t in tables:
         wn = t.number("wn_rad_s", unit="rad/s", gt=0)
         zeta = t.number("zeta", unit="-, damping ratio of an underdamped mode", ge=0, lt=1)
-        modes.append(None if None in (wn, zeta) else ShaperMode(wn, zeta, "explicit"))
+        modes.append(None if wn is None or zeta is None else ShaperMode(wn, zeta, "explicit"))
     if len(tables) > MAX_EXPLICIT_MODES:
         r.problem("explicit_modes", f"{len(tables)} modes", f"a list of 1 to {MAX_EXPLICIT_MODES} modes")
         return None
@@ -218,7 +222,8 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
     max_buffer = r.integer("max_buffer_samples", unit="samples", default=4096, ge=1, le=1 << 24)
     options = _parse_options(r.section("options", required=False))
     robustness = _parse_robustness(r.section("robustness", required=False))
-    if None in (source, modes, types, period, method, structure, max_buffer, options, robustness):
+    if (source is None or modes is None or types is None or period is None or method is None or structure is None
+            or max_buffer is None or options is None or robustness is None):
         return None
     return ShaperSpec(period_s=period, decimation=decimation, mode_source=source, explicit_modes=modes,
                       types=types, types_is_list=bool(types_is_list), options=options, grid_method=method,

@@ -141,7 +141,8 @@ class SensitivityCurve:
                 "vibration": self.vibration.tolist()}
 
 
-def frequency_sensitivity(sequence, frequencies_rad_s, zetas, *, marks=(), tolerance=None, title="") -> SensitivityCurve:
+def frequency_sensitivity(sequence, frequencies_rad_s, zetas, *, marks=(), tolerance=None,
+                          title="") -> SensitivityCurve:
     """V of ``sequence`` over ``frequencies_rad_s`` (rad/s), one curve per damping in ``zetas`` (-)."""
     w = np.asarray(frequencies_rad_s, dtype=float).reshape(-1)
     z = np.atleast_1d(np.asarray(zetas, dtype=float))

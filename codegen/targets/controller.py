@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import jinja2
@@ -161,7 +161,7 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     return b"".join(out)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _env() -> jinja2.Environment:
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir() / "targets")),
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True, autoescape=False)

@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 from codegen.errors import ToolchainError
 from codegen.targets.image import ADAPTER_HEADER, OPT_LEVELS, _check_cflags

@@ -22,7 +22,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 from codegen.targets.machines import Target, get_target
 from codegen.targets.toolchain import baremetal_dir, run_tool, tool

@@ -62,7 +62,7 @@ _NOISE = ("has no peer",)
 
 
 def _clean(text: str) -> str:
-    return "\n".join(l for l in text.splitlines() if not any(n in l for n in _NOISE)).strip()
+    return "\n".join(line for line in text.splitlines() if not any(n in line for n in _NOISE)).strip()
 
 
 class EmulatorError(ToolchainError):

@@ -216,7 +216,7 @@ _FUNC_RE = re.compile(r"^[0-9a-f]+ <(.+)>:$")
 _INSN_RE = re.compile(r"^\s*([0-9a-f]+):\s+(\S+)\s*(.*)$")
 # The fused mnemonics, with an optional condition code (inside an IT block).
 _FUSED_RE = re.compile(
-    r"^(?:%s)(?:eq|ne|cs|hs|cc|lo|mi|pl|vs|vc|hi|ls|ge|lt|gt|le|al)?$" % "|".join(FUSED_MNEMONICS)
+    r"^(?:" + "|".join(FUSED_MNEMONICS) + r")(?:eq|ne|cs|hs|cc|lo|mi|pl|vs|vc|hi|ls|ge|lt|gt|le|al)?$"
 )
 
 

@@ -16,7 +16,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
+from collections.abc import Iterable
 
 __all__ = ["StackDepth", "stack_depth", "read_call_graph"]
 

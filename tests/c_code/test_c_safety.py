@@ -217,7 +217,8 @@ def test_check_agrees_with_build_however_the_path_is_spelled(tmp_path, monkeypat
 
 
 # --------------------------------------------------------------- design name
-REFUSED = ["cg", "cg_shaper", "cg_f32", "cg_runtime", "cg_", "arm", "arm_biquad_cascade_df1", "int", "bool", "true", "false", "static_assert",
+REFUSED = ["cg", "cg_shaper", "cg_f32", "cg_runtime", "cg_", "arm", "arm_biquad_cascade_df1", "int", "bool", "true",
+           "false", "static_assert",
            "typeof", "while", "complex", "alignas", "a__b", "pendulum_", "x_"]
 BAD_PATTERN = ["_Bool", "__x", "_x", "Cg", "9a", "a-b", "a" * 32, ""]
 ACCEPTED = ["math", "assert", "errno", "stdint", "tower_crane", "cgx", "c", "integrator", "robot_arm", "armature",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from codegen.cbuild import build_module
 from codegen.resources import templates_dir
@@ -45,7 +45,7 @@ void run_df1_q15(const int16_t *coeffs, const cg_df1_section_t *sections, int16_
 """
 
 
-@lru_cache(maxsize=None)
+@cache
 def runtime():
     """The cffi module (ffi, lib) of the runtime, built with -fno-wrapv."""
     rt = templates_dir() / "runtime"

@@ -96,7 +96,7 @@ def test_counter_jumps_clamp_the_position(design, target):
     count = 0
     for ctl in (ref, c):
         ctl.reset(0.0, 0)
-    for k in range(200):
+    for _ in range(200):
         count = (count + half - 1) & ((1 << ft.base.counter_bits) - 1)      # the largest forward move per step
         a, b = ref.step(0.0, count), c.step(0.0, count)
         assert (a, ref.status, ref.force) == (b, c.s.status, c.s.force)

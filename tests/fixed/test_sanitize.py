@@ -145,10 +145,10 @@ def test_negative_control_signed_overflow_q15(design, tmp_path):
     files = generate(design, "q15")
     name = f"{design.name}_q15.c"
     n = 5 * len(ft.controller)
-    old = "ctl_coeffs[%d] = { %s };" % (n, ", ".join(str(v) for s in ft.controller for v in s.coeffs))
+    old = f"ctl_coeffs[{n}] = {{ {', '.join(str(v) for s in ft.controller for v in s.coeffs)} }};"
     text = files[name].decode()
     assert old in text
-    files[name] = text.replace(old, "ctl_coeffs[%d] = { %s };" % (n, ", ".join(["32767"] * n))).encode()
+    files[name] = text.replace(old, f"ctl_coeffs[{n}] = {{ {', '.join(['32767'] * n)} }};").encode()
     exe = build_driver(files, render_context(design, "q15"), tmp_path)
     rc, err, _ = run_driver(exe, _stress_trace(ft, n=2000), tmp_path)
     assert rc != 0 and "signed integer overflow" in err, err[-2000:]

@@ -231,7 +231,8 @@ def test_a_parameter_name_no_expression_can_use_is_refused(name):
     from importlib import resources
 
     text = (resources.files("codegen.design") / "builtin" / "qft_example.toml").read_text()
-    text = text.replace("Te = { nominal = 0.02", f"{name} = {{ nominal = 0.02, min = 0.01, max = 0.03 }}\nTe = {{ nominal = 0.02", 1)
+    text = text.replace("Te = { nominal = 0.02",
+                        f"{name} = {{ nominal = 0.02, min = 0.01, max = 0.03 }}\nTe = {{ nominal = 0.02", 1)
     with pytest.raises(DesignError) as info:
         load_design_text(text.encode(), "x.toml")
     assert info.value.lines()[0].startswith(f"qft.plant.parameters.{name}: got '{name}', expected a parameter name "

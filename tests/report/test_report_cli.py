@@ -144,7 +144,8 @@ def _no_computation(monkeypatch):
 
 
 def _tree(folder):
-    return {p.relative_to(folder).as_posix(): p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
+    return {p.relative_to(folder).as_posix(): p.read_bytes() if p.is_file() else None
+            for p in sorted(folder.rglob("*"))}
 
 
 def test_a_folder_with_an_old_report_and_a_user_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch):

@@ -203,7 +203,8 @@ def test_acceptance_checks_fail_when_they_should():
     from codegen.report.metrics import acceptance_checks
 
     def comp(su, ss, fu, fs):
-        return {"unshaped": {"settling_time_s": su, "max_abs_u": fu}, "shaped": {"settling_time_s": ss, "max_abs_u": fs}}
+        return {"unshaped": {"settling_time_s": su, "max_abs_u": fu},
+                "shaped": {"settling_time_s": ss, "max_abs_u": fs}}
 
     ok = acceptance_checks({"square": comp(10.0, 4.0, 3.0, 0.3)})
     assert ok["all_hold"] and ok["square"]["settling_ratio"] == 0.4
@@ -242,7 +243,8 @@ def test_payload_section_shows_zv_zvd_ei_the_recommendations_and_the_design(desi
 
     d = with_shaper(design, "mixed", types=("ei", "zvd", "zv"), types_is_list=True)
     sd = design_shaper(d)
-    table = robustness_table(d, sd, np.linspace(0.1, 0.3, 9), tolerance=0.05, candidate_types=("zv", "zvd", "ei", "mzv"))
+    table = robustness_table(d, sd, np.linspace(0.1, 0.3, 9), tolerance=0.05,
+                             candidate_types=("zv", "zvd", "ei", "mzv"))
     shown = shown_shapers(table)
     assert [label for label, _ in shown[:3]] == ["ZV", "ZVD", "EI"]
     assert shown[-1] == ("ei+zvd+zv (this design)", ("ei", "zvd", "zv"))

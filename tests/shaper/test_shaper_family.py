@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from codegen.shaper.family import SHAPERS, TYPE_NAMES, ShaperOptions, shaper
+from codegen.shaper.family import DEFAULT_OPTIONS, SHAPERS, TYPE_NAMES, ShaperOptions, shaper
 from codegen.shaper.vibration import insensitivity_band, phasor, residual_vibration
 
 ZETAS = (0.0, 0.05, 0.1235, 0.28, 0.6)
@@ -82,7 +82,7 @@ def test_ei_humps_touch_the_tolerance(name, humps):
     assert np.allclose(vi[peaks], tol, rtol=1e-6)
 
 
-def _pair(name, zeta, options=ShaperOptions()):
+def _pair(name, zeta, options=DEFAULT_OPTIONS):
     s = shaper(name, WN, zeta, options)
     return s.amplitudes, s.times
 
@@ -105,7 +105,7 @@ def test_vibration_grows_with_the_promised_order(name, order, zeta):
     """V(wn (1 + h)) ~ h^(order + 1): halving h divides V by 2^(order + 1) (frequency and damping)."""
     a, t = _pair(name, zeta)
     for vary in ("wn", "zeta"):
-        def v(h):
+        def v(h, vary=vary):
             return (residual_vibration(a, t, WN * (1 + h), zeta) if vary == "wn"
                     else residual_vibration(a, t, WN, zeta + 0.05 * h))
         ratio = v(2e-3) / v(1e-3)
@@ -155,20 +155,25 @@ def _closed_form_edges(name, tol=0.05):
     """Band edges (in units of wn) from the undamped V(r) of each symmetric sequence, solved here."""
     v = 0.05
     if name == "zv":
-        f = lambda r: abs(math.cos(math.pi * r / 2)) - tol
+        def f(r):
+            return abs(math.cos(math.pi * r / 2)) - tol
     elif name == "zvd":
-        f = lambda r: math.cos(math.pi * r / 2) ** 2 - tol
+        def f(r):
+            return math.cos(math.pi * r / 2) ** 2 - tol
     elif name == "ei":
-        f = lambda r: abs((1 - v) / 2 + (1 + v) / 2 * math.cos(math.pi * r)) - tol
+        def f(r):
+            return abs((1 - v) / 2 + (1 + v) / 2 * math.cos(math.pi * r)) - tol
     elif name == "2hump_ei":
         x = (v * v * (math.sqrt(1 - v * v) + 1)) ** (1 / 3)
         a1 = (3 * x * x + 2 * x + 3 * v * v) / (16 * x)
         a2 = 0.5 - a1
-        f = lambda r: abs(2 * a1 * math.cos(1.5 * math.pi * r) + 2 * a2 * math.cos(0.5 * math.pi * r)) - tol
+        def f(r):
+            return abs(2 * a1 * math.cos(1.5 * math.pi * r) + 2 * a2 * math.cos(0.5 * math.pi * r)) - tol
     else:
         a1 = 0.0625 * (1 + 3 * v + 2 * math.sqrt(2 * (v + 1) * v))
         a2, a3 = 0.25 * (1 - v), 0.5 * (1 + v) - 2 * a1
-        f = lambda r: abs(a3 + 2 * a2 * math.cos(math.pi * r) + 2 * a1 * math.cos(2 * math.pi * r)) - tol
+        def f(r):
+            return abs(a3 + 2 * a2 * math.cos(math.pi * r) + 2 * a1 * math.cos(2 * math.pi * r)) - tol
     return f
 
 

@@ -35,7 +35,7 @@ def _independent_modes(params, controller):
     G = control.tf(list(controller.num), list(controller.den))
     poles = control.poles(control.feedback(plant * G, 1))
     upper = [z for z in poles if z.imag > 1e-9]
-    return sorted(((abs(z), -z.real / abs(z)) for z in upper))
+    return sorted((abs(z), -z.real / abs(z)) for z in upper)
 
 
 def test_computed_modes_agree_with_eq6_as_printed(builtin_design, builtin_shaper):

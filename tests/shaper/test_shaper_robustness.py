@@ -38,7 +38,8 @@ def test_tracked_modes_move_smoothly(table):
 
 def test_worst_case_matches_a_direct_evaluation(builtin_shaper, table):
     for cand in table.candidates:
-        stages = [shaper(cand.types[k], m.wn, m.zeta, builtin_shaper.options) for k, m in enumerate(builtin_shaper.modes)]
+        stages = [shaper(cand.types[k], m.wn, m.zeta, builtin_shaper.options)
+                  for k, m in enumerate(builtin_shaper.modes)]
         worst = 0.0
         for i in range(len(table.masses_kg)):
             for j in range(table.wn_rad_s.shape[1]):

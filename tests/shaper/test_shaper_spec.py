@@ -66,7 +66,8 @@ def test_per_mode_type_list(builtin_toml):
 BAD = [
     ('mode_source = "explicit"\nexplicit_modes = [{wn_rad_s = 3.0, zeta = 1.0}]', "shaper.explicit_modes[0].zeta"),
     ('mode_source = "explicit"\nexplicit_modes = [{wn_rad_s = 3.0, zeta = 1.5}]', "shaper.explicit_modes[0].zeta"),
-    ('explicit_modes = [{wn_rad_s = 3.0, zeta = 0.1}, {wn_rad_s = 5.0, zeta = -0.01}]', "shaper.explicit_modes[1].zeta"),
+    ('explicit_modes = [{wn_rad_s = 3.0, zeta = 0.1}, {wn_rad_s = 5.0, zeta = -0.01}]',
+     "shaper.explicit_modes[1].zeta"),
     ('explicit_modes = [{wn_rad_s = 0.0, zeta = 0.1}]', "shaper.explicit_modes[0].wn_rad_s"),
     ('explicit_modes = [{wn_rad_s = -2.0, zeta = 0.1}]', "shaper.explicit_modes[0].wn_rad_s"),
     ("period_s = 0.0015", "shaper.period_s"),
@@ -138,4 +139,5 @@ def test_cli_exits_2_with_one_line(builtin_toml, tmp_path, capsys):
     err = capsys.readouterr()
     assert err.out == ""
     lines = err.err.strip().splitlines()
-    assert len(lines) == 1 and re.match(r"codegen design: shaper\.max_buffer_samples: got 100, expected at least", lines[0])
+    assert len(lines) == 1 and re.match(r"codegen design: shaper\.max_buffer_samples: got 100, expected at least",
+                                        lines[0])
