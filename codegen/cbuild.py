@@ -27,6 +27,7 @@ import tempfile
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 from codegen.errors import BuildError, ToolchainError
 from codegen.fsfaults import fs_problem
@@ -59,8 +60,8 @@ class CModule:
     """A compiled cffi module: its ``ffi`` and ``lib`` objects and where it lives."""
 
     name: str
-    ffi: object
-    lib: object
+    ffi: Any               # cffi.FFI (cffi has no type information)
+    lib: Any               # the compiled extension: its C functions as attributes
     path: Path
     compiled: bool = field(default=False)  # True if this call compiled it (False: cache hit)
 

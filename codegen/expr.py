@@ -42,8 +42,9 @@ import ast
 import math
 import operator
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 __all__ = ["CONSTANTS", "FUNCTIONS", "MAX_CHARS", "MAX_CONSTANT", "MAX_DEPTH", "MAX_EXPONENT", "MAX_LITERAL",
            "MAX_NODES", "BoxCheck", "Expression", "check_over_box", "evaluate",
@@ -89,7 +90,9 @@ class Node:
 
     kind: str
     args: tuple[Node, ...] = ()
-    value: object = None
+    # int | float | str | tuple[str, ...] | None depending on ``kind`` (see above); the
+    # evaluators dispatch on ``kind``, so a union would need a cast at every use.
+    value: Any = None
 
     def names(self) -> frozenset[str]:
         if self.kind == "name":
@@ -243,9 +246,9 @@ class _Converter:
         if isinstance(node, ast.Subscript):
             raise ValueError(f"subscript `{_snippet(self.text, node)}` is not allowed")
         if isinstance(node, ast.Compare):
-            ops = {ast.Eq: "==", ast.NotEq: "!=", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=",
-                   ast.Is: "is", ast.IsNot: "is not", ast.In: "in", ast.NotIn: "not in"}
-            raise ValueError(f"comparison `{ops.get(type(node.ops[0]), '?')}` is not allowed")
+            cmp_ops = {ast.Eq: "==", ast.NotEq: "!=", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=",
+                       ast.Is: "is", ast.IsNot: "is not", ast.In: "in", ast.NotIn: "not in"}
+            raise ValueError(f"comparison `{cmp_ops.get(type(node.ops[0]), '?')}` is not allowed")
         if isinstance(node, ast.BoolOp):
             op = "and" if isinstance(node.op, ast.And) else "or"
             raise ValueError(f"boolean operator `{op}` is not allowed")
@@ -367,9 +370,9 @@ def _render(n: Node) -> str:
 
 
 # --------------------------------------------------------- float evaluation
-_FLOAT_FUNCS = {"sqrt": math.sqrt, "exp": math.exp, "log": math.log, "sin": math.sin, "cos": math.cos,
-                "tan": math.tan, "sinh": math.sinh, "cosh": math.cosh, "tanh": math.tanh, "atan": math.atan,
-                "abs": abs}
+_FLOAT_FUNCS: dict[str, Callable[[float], float]] = {
+    "sqrt": math.sqrt, "exp": math.exp, "log": math.log, "sin": math.sin, "cos": math.cos, "tan": math.tan,
+    "sinh": math.sinh, "cosh": math.cosh, "tanh": math.tanh, "atan": math.atan, "abs": abs}
 
 
 def _tree(expr) -> Node:
@@ -409,8 +412,8 @@ def _eval(n: Node, values) -> float:
         return _FLOAT_FUNCS[n.value](x)
     if k in ("sum", "prod"):
         acc = _eval(n.args[0], values)
-        for op, x in zip(n.value, n.args[1:]):
-            b = _eval(x, values)
+        for op, arg in zip(n.value, n.args[1:]):
+            b = _eval(arg, values)
             if op == "+":
                 acc = acc + b
             elif op == "-":

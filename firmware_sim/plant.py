@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
+from typing import Any
 
 import numpy as np
 import sympy
@@ -84,8 +85,8 @@ class PlantKernel:
     """The compiled plant of one variant."""
 
     variant: str
-    ffi: object
-    lib: object
+    ffi: Any               # cffi.FFI (cffi has no type information)
+    lib: Any               # the compiled extension: its C functions as attributes
     state_size: int
     coef_size: int
 

@@ -107,7 +107,7 @@ class Bounds:
     combined: tuple
     tables: dict = field(repr=False)
     templates: Templates = field(repr=False)
-    problem: QftProblem = field(repr=False, default=None)
+    problem: QftProblem | None = field(repr=False, default=None)
 
     def forbidden(self, spec: str | None = None):
         """(lo_db, hi_db) of one spec, or of the intersection when ``spec`` is None."""

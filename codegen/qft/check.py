@@ -280,14 +280,15 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
         band = spec.in_band(w)
         extra: dict = {}
         if spec.kind == "tracking":
-            up = db(spec.upper.freqresp(w))[None, :] - v
-            low = v - db(spec.lower.freqresp(w))[None, :]
+            lower, upper = spec.tracking_bounds()
+            up = db(upper.freqresp(w))[None, :] - v
+            low = v - db(lower.freqresp(w))[None, :]
             margin = np.minimum(up, low)
             i, j = _worst(margin, band)
             side = "upper" if up[i, j] <= low[i, j] else "lower"
             fn = _margin_fn(problem, spec, G, F, side)
             wj, mj = _refine(fn, samples[i], w, j, spec.band_rad_s)
-            limit = (db(spec.upper.freqresp(wj)) if side == "upper" else db(spec.lower.freqresp(wj)))
+            limit = (db(upper.freqresp(wj)) if side == "upper" else db(lower.freqresp(wj)))
             value = float(limit - mj) if side == "upper" else float(limit + mj)
             t = db(closed_loop_response("tracking", P, Gw, Hw, None))
             spread = np.max(t, axis=0) - np.min(t, axis=0)
@@ -298,13 +299,14 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
                                "note": "max|T|/min|T| over the plants (without F) against |beta|/|alpha|"}
         else:
             side = None
-            margin = spec.limit.db_at(w)[None, :] - v
+            spec_limit = spec.required_limit()
+            margin = spec_limit.db_at(w)[None, :] - v
             i, j = _worst(margin, band)
             fn = _margin_fn(problem, spec, G, F, None)
             wj, mj = _refine(fn, samples[i], w, j, spec.band_rad_s)
-            limit = float(spec.limit.db_at(np.array([wj]))[0])
+            limit = float(spec_limit.db_at(np.array([wj]))[0])
             value = limit - mj
-            worst_limit = float(np.max(spec.limit.magnitude(w[band])))
+            worst_limit = float(np.max(spec_limit.magnitude(w[band])))
             im = implied_margins(spec.kind, worst_limit)
             if im is not None:
                 extra["implied_margins"] = im

@@ -59,8 +59,11 @@ def prefilter_window(problem: QftProblem, G: TF, frequencies, samples):
     w = np.asarray(frequencies, dtype=float)
     P = problem.plant.freqresp(samples, w)
     T = db(closed_loop_response("tracking", P, G.freqresp(w), problem.sensor.freqresp(w)))
-    lower = db(spec.lower.freqresp(w)) - T.min(axis=0)
-    upper = db(spec.upper.freqresp(w)) - T.max(axis=0)
+    if spec is None:
+        raise ValueError("a prefilter window needs a tracking spec")
+    alpha, beta = spec.tracking_bounds()
+    lower = db(alpha.freqresp(w)) - T.min(axis=0)
+    upper = db(beta.freqresp(w)) - T.max(axis=0)
     return lower, upper
 
 

@@ -70,12 +70,14 @@ class Limit:
         """|limit| at frequencies ``w`` (rad/s), as an absolute value (not dB)."""
         w = np.asarray(w, dtype=float)
         if self.weight is None:
+            assert self.db is not None          # __post_init__: a constant or a weight
             return np.full(w.shape, float(undb(self.db)))
         return np.abs(self.weight.freqresp(w))
 
     def db_at(self, w) -> np.ndarray:
         """The limit in dB at frequencies ``w`` (rad/s)."""
         if self.weight is None:
+            assert self.db is not None
             return np.full(np.shape(w), float(self.db))
         return db(self.magnitude(w))
 
@@ -131,15 +133,29 @@ class Spec:
 
     def spread_limit_db(self, w) -> np.ndarray:
         """Tracking: the allowed spread 20 log10(|beta| / |alpha|) (dB) at ``w`` (rad/s)."""
-        return db(self.upper.freqresp(w)) - db(self.lower.freqresp(w))
+        lower, upper = self.tracking_bounds()
+        return db(upper.freqresp(w)) - db(lower.freqresp(w))
+
+    def tracking_bounds(self) -> tuple[TF, TF]:
+        """Tracking: ``(lower, upper)`` = (alpha(s), beta(s)); ValueError for the other kinds."""
+        if self.lower is None or self.upper is None:
+            raise ValueError(f"a {self.kind} spec has no lower/upper transfer functions")
+        return self.lower, self.upper
+
+    def required_limit(self) -> Limit:
+        """Every kind but tracking: the limit; ValueError for tracking."""
+        if self.limit is None:
+            raise ValueError(f"a {self.kind} spec has no limit")
+        return self.limit
 
     def to_dict(self) -> dict:
         out: dict = {"band_rad_s": list(self.band_rad_s)}
         if self.kind == "tracking":
-            out["lower"] = self.lower.to_dict()
-            out["upper"] = self.upper.to_dict()
+            lower, upper = self.tracking_bounds()
+            out["lower"] = lower.to_dict()
+            out["upper"] = upper.to_dict()
         else:
-            out.update(self.limit.to_dict())
+            out.update(self.required_limit().to_dict())
         return out
 
 

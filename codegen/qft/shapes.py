@@ -82,7 +82,8 @@ class ShapeModel:
         x = np.atleast_2d(x)
         S = x.shape[0]
         col = 1 if self.searches_gain else 0
-        zs, ps = [], []
+        zs: list[np.ndarray] = []
+        ps: list[np.ndarray] = []
         for items, out in ((self.structure.zeros, zs), (self.structure.poles, ps)):
             for item in items:
                 if item == "real":
@@ -142,7 +143,12 @@ class ShapeModel:
         x = np.atleast_2d(x)[:1]
         num, den = self.polynomials(x)
         g = self.gain(x)
-        kk = float(g[0]) if g is not None else float(k)
+        if g is not None:
+            kk = float(g[0])
+        elif k is not None:
+            kk = float(k)
+        else:
+            raise ValueError("the structure neither fixes nor searches the gain: pass k")
         return TF(tuple(kk * num[0]), tuple(den[0]))
 
 

@@ -57,6 +57,7 @@ import itertools
 import keyword
 import math
 import re
+from typing import Literal
 
 import numpy as np
 
@@ -160,7 +161,8 @@ def _point_text(point: dict) -> str:
     return ", ".join(f"{k} = {v:.6g}" for k, v in sorted(point.items())) or "every point"
 
 
-def _box_text(box: dict) -> str:
+def _box_text(box: dict | None) -> str:
+    assert box is not None          # an unproved BoxCheck has a witness or an undecided box
     return ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in sorted(box.items()))
 
 
@@ -276,7 +278,7 @@ def _parse_qft_plant(r: Reader) -> UncertainPlant | None:
 
 
 # ------------------------------------------------------------------ the specs
-def _parse_band(r: Reader, freqs: list[float] | None) -> tuple[float, float] | None | bool:
+def _parse_band(r: Reader, freqs: list[float] | None) -> tuple[float, float] | None | Literal[False]:
     """The band, or None when absent (default), or False when bad."""
     if not r.has("band_rad_s"):
         r.raw("band_rad_s", default=None)
@@ -367,7 +369,7 @@ def _parse_root_items(r: Reader, key: str, default: tuple, *, poles: bool) -> tu
     if not isinstance(value, list):
         r.problem(key, value, expected)
         return None
-    items = []
+    items: list[str | complex] = []
     for i, item in enumerate(value):
         if isinstance(item, str) and item in _FREE_ITEMS:
             items.append(item)
@@ -412,7 +414,7 @@ def _parse_structure(r: Reader, default: Structure) -> Structure | None:
     return s
 
 
-def _parse_root_range(r: Reader) -> tuple[float, float] | None | bool:
+def _parse_root_range(r: Reader) -> tuple[float, float] | None | Literal[False]:
     if not r.has("root_range_rad_s"):
         r.raw("root_range_rad_s", default=None)
         return None

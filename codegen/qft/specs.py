@@ -104,8 +104,9 @@ def spec_limit_abs(spec: Spec, w) -> np.ndarray:
     """The absolute limit W(w) of a non-tracking spec, or the spread ratio R = |beta|/|alpha| for tracking."""
     w = np.asarray(w, dtype=float)
     if spec.kind == "tracking":
-        return np.abs(spec.upper.freqresp(w)) / np.abs(spec.lower.freqresp(w))
-    return spec.limit.magnitude(w)
+        lower, upper = spec.tracking_bounds()
+        return np.abs(upper.freqresp(w)) / np.abs(lower.freqresp(w))
+    return spec.required_limit().magnitude(w)
 
 
 @dataclass(frozen=True)

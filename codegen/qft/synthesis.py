@@ -114,6 +114,7 @@ def _failures(chk: CheckReport, w: np.ndarray, limit_per_spec: int = 3):
     freqs, plants = [], []
     for name, c in chk.specs.items():
         spec = chk.problem.spec(name)
+        assert spec is not None             # chk.specs holds the problem's own specs
         band = spec.in_band(w)
         if name == "tracking":
             t = chk.responses_db["tracking"]
@@ -126,7 +127,7 @@ def _failures(chk: CheckReport, w: np.ndarray, limit_per_spec: int = 3):
             if c.meets:
                 continue
             v = chk.responses_db[name]
-            margin_all = spec.limit.db_at(w)[None, :] - v
+            margin_all = spec.required_limit().db_at(w)[None, :] - v
             margin = margin_all.min(axis=0)
             freqs.append(c.frequency_rad_s)
             worst_plants = [c.plant_index]
@@ -241,6 +242,8 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         added += new_f
         if extra_plants:
             samples = np.vstack([samples, np.array(extra_plants)])
+    if G is None:                           # the loop ran no round
+        raise ValueError(f"max_rounds: got {opts.max_rounds}, expected at least 1")
     if design_prefilter_too and problem.spec("tracking") is not None:
         pre = design_prefilter(problem, G, samples=check_samples, frequencies=w_dense)
         F = pre.F

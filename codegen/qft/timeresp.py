@@ -155,10 +155,11 @@ def time_responses(problem: QftProblem, G: TF, F: TF | None = None, *, duration_
     spec = problem.spec("tracking")
     if duration_s is None:
         if spec is not None:
-            slowest = min(abs(p.real) for p in spec.lower.poles()) if spec.lower.order else 1.0
+            lower = spec.tracking_bounds()[0]
+            slowest = min(abs(p.real) for p in lower.poles()) if lower.order else 1.0
             t_probe = np.linspace(0.0, 12.0 / max(slowest, 1e-6), 20000)
-            ya = _step(spec.lower, t_probe)
-            duration_s = 2.5 * max(_settling_time(t_probe, ya, spec.lower.dc_gain()), t_probe[1])
+            ya = _step(lower, t_probe)
+            duration_s = 2.5 * max(_settling_time(t_probe, ya, lower.dc_gain()), t_probe[1])
         else:
             from codegen.qft.margins import loop_margins
 
@@ -166,12 +167,12 @@ def time_responses(problem: QftProblem, G: TF, F: TF | None = None, *, duration_
             duration_s = 10.0 / wc if np.isfinite(wc) and wc > 0 else 10.0
     t = np.linspace(0.0, float(duration_s), n_points)
     kinds = ("tracking", "input_disturbance", "output_disturbance")
-    tfs = {k: [] for k in kinds}
+    tfs: dict[str, list[TF]] = {k: [] for k in kinds}
     for row in samples:
         P = problem.plant.evaluate(dict(zip(problem.plant.names, row)))
         for kind in kinds:
             tfs[kind].append(closed_loop_tf(kind, P, G, problem.sensor, F if kind == "tracking" else None))
     out = {k: _step_batch(v, t) for k, v in tfs.items()}
-    alpha = _step(spec.lower, t) if spec is not None else None
-    beta = _step(spec.upper, t) if spec is not None else None
+    alpha = _step(spec.tracking_bounds()[0], t) if spec is not None else None
+    beta = _step(spec.tracking_bounds()[1], t) if spec is not None else None
     return TimeResponses(t=t, responses=out, alpha=alpha, beta=beta, samples=samples)

@@ -9,11 +9,16 @@ paper's own shaper (three ZVD at the published modes).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from codegen.report.common import Figure
 from codegen.report.paper import PUBLISHED_MODES, paper_reported
+
+if TYPE_CHECKING:
+    from codegen.shaper.design import ShaperDesign
+    from codegen.shaper.vibration import SensitivityCurve
 
 __all__ = ["ShaperResult", "compute_shaper", "staircase"]
 
@@ -53,11 +58,11 @@ class ShaperResult:
         The instant t of the Figure 13c panel (s).
     """
 
-    design: object
+    design: ShaperDesign
     tolerance: float
     residual: list
     discretization: list
-    sensitivity: object
+    sensitivity: SensitivityCurve
     at_published_modes: list
     paper_shaper_duration_s: float
     step_amplitude_m: float
