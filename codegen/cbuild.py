@@ -121,6 +121,7 @@ def build_module(name: str, cdef: str, source: str, *, sources: dict[str, str] |
     spec = importlib.util.spec_from_file_location(modname, target)
     module = sys.modules.get(modname)
     if module is None:
+        assert spec is not None and spec.loader is not None     # an extension module file: always loadable
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         sys.modules[modname] = module

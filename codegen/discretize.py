@@ -54,7 +54,7 @@ class Section:
         return np.roots([1.0, -self.a1, -self.a2]) if self.a2 != 0.0 else np.roots([1.0, -self.a1])
 
     def zeros(self) -> np.ndarray:
-        coeffs = np.trim_zeros([self.b0, self.b1, self.b2], "b")
+        coeffs = np.trim_zeros(np.array([self.b0, self.b1, self.b2]), "b")
         return np.roots(coeffs) if len(coeffs) > 1 else np.zeros(0)
 
 

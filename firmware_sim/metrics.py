@@ -68,7 +68,8 @@ def run_metrics(t: np.ndarray, position: np.ndarray, force: np.ndarray, accel: n
     """The run's metrics as a JSON-able dict (keys documented in the module docstring)."""
     per_move = [move_metrics(t, position, m) for m in moves]
     settles = [m.settling_time_s for m in per_move]
-    settling = None if (not settles or any(s is None for s in settles)) else max(settles)
+    known = [s for s in settles if s is not None]
+    settling = max(known) if settles and len(known) == len(settles) else None
     return {
         "settling_time_s": settling,
         "overshoot_pct": max((m.overshoot_pct for m in per_move), default=0.0),

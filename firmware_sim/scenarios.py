@@ -155,9 +155,7 @@ def make_scenario(name: str, *, period_s: float, duration_s: float, amplitude_m:
                 if r > 0 and tp == 0.0:
                     continue
                 pts.append((tp + r * _OPERATOR_PERIOD_S, vp * A))
-        tp = np.array([p[0] for p in pts])
-        vp = np.array([p[1] for p in pts])
-        ref = np.interp(t, tp, vp)
+        ref = np.interp(t, np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
         moves = []
         raw = _holds(pts)
         for idx, (t0, t1, v0, v1) in enumerate(raw):

@@ -44,7 +44,7 @@ def _root_items(table: Mapping | None, key: str) -> list[tuple[int, object, comp
     """(index, item as written, root) of a factored ``zeros``/``poles`` list; None for num/den."""
     if not isinstance(table, Mapping) or not isinstance(table.get(key, []), list) or "den" in table:
         return None
-    out = []
+    out: list[tuple[int, object, complex]] = []
     for i, item in enumerate(table.get(key, [])):
         if isinstance(item, list):
             out.append((i, item, complex(float(item[0]), float(item[1]))))

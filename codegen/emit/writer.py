@@ -239,7 +239,7 @@ def _refuse_links(folder: Path, shown: str, rels, option: str | None) -> None:
                           "not even with --force)", option)
 
 
-def check_destination(folder: Path, *, force: bool = False, option: str | None = None) -> None:
+def check_destination(folder: str | Path, *, force: bool = False, option: str | None = None) -> None:
     """Raise :class:`BuildError` unless ``folder`` can receive a write by codegen; nothing is written.
 
     It must be a new path under folders (not files), an empty folder, or a

@@ -196,7 +196,8 @@ def quantize_section(s: Section, in_frac: int, out_frac: int, t: FixedTarget, *,
                          f"{sum(abs(v) for v in values):.6g}, the b's scaled by 2^{out_frac - in_frac} for the node "
                          f"formats)")
     shift = t.word_bits - 1 - p
-    ints = tuple(to_fixed(v, shift) for v in values)
+    b0, b1, b2, a1, a2 = (to_fixed(v, shift) for v in values)
+    ints = (b0, b1, b2, a1, a2)
     bias = 0 if feedback else 1 << (shift - 1)
     b = sum(ints[:3])
     a = sum(ints[3:])

@@ -142,6 +142,8 @@ def realization_sensitivity(float_sections, target, feedback: bool = True) -> di
 
     def rounded(s: Section) -> tuple[Section, int]:
         p = post_shift_needed(s.as_tuple(), target, feedback)
+        if p is None:
+            raise ValueError(f"a section {s.as_tuple()} whose coefficients fit no {target.name} post-shift")
         f = target.word_bits - 1 - p
         return Section(*(to_fixed(c, f) / 2.0**f for c in s.as_tuple())), p
 

@@ -32,7 +32,7 @@ __all__ = ["plant_family", "loop_radius", "stability_check", "PAYLOAD_SAMPLES"]
 PAYLOAD_SAMPLES = 11
 
 
-def plant_family(design) -> list[tuple[str, tuple]]:
+def plant_family(design) -> list[tuple[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
     """(label, (A, B, C)) continuous-time SISO models from force (N) to slider position x (m)."""
     from codegen.models import linear_model, lumped_mass_plant
 
@@ -108,7 +108,7 @@ def stability_check(design, ft) -> dict:
     T = ft.base.period_s
     num_f, den_f = ft.base.controller.num, ft.base.controller.den
     num_q, den_q = cascade_tf([Section(*q.real_units) for q in ft.controller])
-    plants = []
+    plants: list[dict] = []
     for label, abc in plant_family(design):
         rf = loop_radius(abc, num_f, den_f, T)
         rq = loop_radius(abc, num_q, den_q, T)

@@ -23,6 +23,8 @@ Values the paper reports appear only under keys named ``paper_reported``.
 
 from __future__ import annotations
 
+from typing import Any
+
 from codegen import __version__
 from codegen.report.common import clean_json, ratio
 from codegen.report.differences import differences
@@ -36,7 +38,7 @@ SETTLING_RATIO_LIMIT = 0.40
 
 def acceptance_checks(comparison: dict) -> dict:
     """Shaped against unshaped, per scenario: settling ratio, peak forces, and whether each holds."""
-    out = {}
+    out: dict[str, Any] = {}
     for name, c in comparison.items():
         su, ss = c["unshaped"]["settling_time_s"], c["shaped"]["settling_time_s"]
         r = ratio(ss, su)

@@ -8,12 +8,14 @@ column. Nothing in the report's own results is read from this module.
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = ["PAPER_REPORTED", "PUBLISHED_MODES", "paper_reported"]
 
 PUBLISHED_MODES = ((2.83, 0.0935), (6.82, 0.215), (17.1, 0.0813))
 """Closed-loop modes the paper publishes, (wn rad/s, zeta -), 'Input shaper design' section."""
 
-PAPER_REPORTED = {
+PAPER_REPORTED: dict[str, dict[str, Any]] = {
     "closed_loop_modes": {
         "value": [{"wn": wn, "zeta": z} for wn, z in PUBLISHED_MODES],
         "unit": "rad/s, -",

@@ -108,11 +108,14 @@ class PlantResult:
     def inside_bands(self) -> list[tuple[float, float]]:
         """Contiguous frequency ranges (rad/s) where the true model is inside the template."""
         inside = self.inside_template()
-        bands, start, prev = [], None, None
+        bands: list[tuple[float, float]] = []
+        start: float | None = None
+        prev: float | None = None
         for w, ok in zip(self.w_dense, inside):
             if ok and start is None:
                 start = w
             if not ok and start is not None:
+                assert prev is not None             # set on the step that set start
                 bands.append((float(start), float(prev)))
                 start = None
             prev = w

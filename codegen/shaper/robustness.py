@@ -18,13 +18,14 @@ sweeps over the payload range (10 % wider), with the study's tolerance.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from codegen.models.closed_loop import Mode
 from codegen.shaper.family import ShaperOptions, shaper
-from codegen.shaper.modes import computed_modes
+from codegen.shaper.modes import ShaperMode, computed_modes
 
 __all__ = ["CandidateResult", "Recommendation", "RobustnessTable", "payload_modes", "payload_robustness",
            "robustness_table"]
@@ -165,7 +166,7 @@ class RobustnessTable:
 
 
 # ----------------------------------------------------------------- modes
-def _track(reference: list[Mode], modes: list[Mode]) -> list[Mode]:
+def _track(reference: Sequence[Mode], modes: Sequence[Mode]) -> list[Mode]:
     """Match ``modes`` to ``reference`` one to one (nearest in log wn and zeta)."""
     if len(modes) < len(reference):
         raise RuntimeError(f"{len(reference)} underdamped closed-loop modes at the nominal payload, "
@@ -178,7 +179,7 @@ def _track(reference: list[Mode], modes: list[Mode]) -> list[Mode]:
     return out
 
 
-def payload_modes(design, masses_kg) -> tuple[np.ndarray, np.ndarray, list[Mode]]:
+def payload_modes(design, masses_kg) -> tuple[np.ndarray, np.ndarray, list[ShaperMode]]:
     """Closed-loop modes at each payload mass: ``(wn rad/s, zeta -, nominal modes)``, shape (masses, modes).
 
     Each mass's modes are matched to the previous mass's (continuation from
@@ -199,10 +200,12 @@ def payload_modes(design, masses_kg) -> tuple[np.ndarray, np.ndarray, list[Mode]
         while 0 <= i < len(masses):
             modes = computed_modes(plant.parameters.with_payload(masses[i], scale_inertia=scale), plant.variant,
                                    design.controller)
+            assert prev is not None         # rows[start] is set above, and each step sets the next
             rows[i] = prev = _track(prev, modes)
             i += direction
-    wn = np.array([[m.wn for m in r] for r in rows])
-    zeta = np.array([[m.zeta for m in r] for r in rows])
+    tracked = [r for r in rows if r is not None]    # every mass: the two walks cover both sides of start
+    wn = np.array([[m.wn for m in r] for r in tracked])
+    zeta = np.array([[m.zeta for m in r] for r in tracked])
     return wn, zeta, nominal
 
 

@@ -175,7 +175,8 @@ def _parse_modes(r: Reader) -> tuple[ShaperMode, ...] | None:
     if len(tables) > MAX_EXPLICIT_MODES:
         r.problem("explicit_modes", f"{len(tables)} modes", f"a list of 1 to {MAX_EXPLICIT_MODES} modes")
         return None
-    return None if None in modes else tuple(modes)
+    valid = [m for m in modes if m is not None]
+    return tuple(valid) if len(valid) == len(modes) else None
 
 
 def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
@@ -222,8 +223,8 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
     max_buffer = r.integer("max_buffer_samples", unit="samples", default=4096, ge=1, le=1 << 24)
     options = _parse_options(r.section("options", required=False))
     robustness = _parse_robustness(r.section("robustness", required=False))
-    if (source is None or modes is None or types is None or period is None or method is None or structure is None
-            or max_buffer is None or options is None or robustness is None):
+    if (source is None or modes is None or types is None or period is None or decimation is None or method is None
+            or structure is None or max_buffer is None or options is None or robustness is None):
         return None
     return ShaperSpec(period_s=period, decimation=decimation, mode_source=source, explicit_modes=modes,
                       types=types, types_is_list=bool(types_is_list), options=options, grid_method=method,

@@ -95,7 +95,7 @@ def stack_depth(ci_files: Iterable[str | os.PathLike], function: str) -> StackDe
         if name not in frames:
             unknown.add(name)
             return 0, (name,)
-        best = (0, ())
+        best: tuple[int, tuple[str, ...]] = (0, ())
         for callee in sorted(edges.get(name, ())):
             depth = walk(callee, stack + (name,))
             if depth[0] > best[0]:
