@@ -24,6 +24,7 @@ def _complex_list(values) -> list[list[float]]:
 def plant_section(design: Design) -> dict:
     """``plant``: parameters, the linearization (M, C, K) and open-loop poles."""
     plant = design.plant
+    assert plant is not None, "plant_section needs a design with a [plant]"
     lm = linear_model(plant.parameters, plant.variant)
     section = {
         "model": plant.model,
@@ -66,6 +67,7 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
     if design.controller is not None:
         report["controller_source"] = "qft synthesis" if report.get("qft", {}).get("loop_shape") == "auto" \
             else "design file"
+        assert design.prefilter is not None         # F defaults to 1 when there is a controller
         report["controller"] = design.controller.to_dict()
         report["prefilter"] = design.prefilter.to_dict()
     if design.plant is not None:

@@ -78,6 +78,7 @@ def check_sampled_loop(design: Design, controller: DiscreteSystem, *, grid_point
                        payload_points: int = 11) -> SampledLoopCheck:
     """Check the sampled loop on the design grid and on the true model over the payload range."""
     plant = design.plant
+    assert plant is not None, "the sampled loop needs a design with a [plant]"
     family = lumped_mass_plant(plant.parameters, plant.design_model_uncertainty)
     grid = family.grid(grid_points)
     num, den = family.coefficients(grid)

@@ -129,7 +129,7 @@ def steady_state(sections: tuple[Section, ...]) -> tuple[tuple[tuple[float, floa
     nonzero input; its states, and those after it, are preloaded to zero and
     the cascade's gain is reported as 0 so that reset starts it from rest.
     """
-    states = []
+    states: list[tuple[float, float]] = []
     gain = 1.0
     for s in sections:
         denom = 1.0 - s.a1 - s.a2
@@ -159,6 +159,8 @@ def _shaper_tables(design: Design) -> ShaperTables | None:
 
 def controller_tables(design: Design) -> ControllerTables:
     """Discretize and collect the numbers of a design's generated block."""
+    if design.controller is None or design.prefilter is None:
+        raise ValueError("controller tables need a design with a [controller] (and its prefilter)")
     T = design.sampling.control_period_s
     method = design.sampling.method
     pre = discretize(design.prefilter, T, method, design.sampling.prewarp_rad_s)

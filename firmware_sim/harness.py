@@ -36,8 +36,12 @@ class Controller(Protocol):
     ``status`` describe the last step.
     """
 
-    force_n: float
-    status: int
+    # Read-only for the loop: plain attributes and properties both satisfy it.
+    @property
+    def force_n(self) -> float: ...
+
+    @property
+    def status(self) -> int: ...
 
     def reset(self, reference_m: float, encoder_count: int) -> None: ...
 
@@ -125,8 +129,11 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
     initial_x_m : float
         Slider position at rest at t = 0 (m); the controller is reset there.
     """
-    params = params or design.plant.parameters
-    variant = variant or design.plant.variant
+    if not params or not variant:
+        if design.plant is None:
+            raise ValueError("simulating a design without a [plant] needs params and variant")
+        params = params or design.plant.parameters
+        variant = variant or design.plant.variant
     substeps = int(substeps or design.simulation.rk4_substeps)
     start = design.simulation.encoder_start_count if start_count is None else int(start_count)
     encoder = Encoder(design.encoder, start)

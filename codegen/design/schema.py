@@ -257,7 +257,7 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
     model = r.string("model", choices=PLANT_MODELS)
     variant = r.string("variant", choices=VARIANTS)
     pr = r.section("parameters")
-    values = {}
+    values: dict[str, float | None] = {}
     if pr is not None:
         for name in PendulumParameters.names():
             unit = PARAMETER_UNITS[name]
@@ -278,13 +278,14 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
         scales = py.boolean("inertia_scales_with_mass", default=True)
         if rng is not None:
             payload = PayloadSpec((rng[0], rng[1]), bool(scales))
-    uncertainty = 0.1
+    uncertainty: float | None = 0.1
     dm = r.section("design_model", required=False)
     if dm is not None:
         uncertainty = dm.number("uncertainty", unit="-, fraction of the nominal value", ge=0, lt=1)
-    if model is None or variant is None or pr is None or any(v is None for v in values.values()) or uncertainty is None:
+    known = {k: v for k, v in values.items() if v is not None}
+    if model is None or variant is None or pr is None or len(known) != len(values) or uncertainty is None:
         return None
-    return PlantSpec(model, variant, PendulumParameters(**values), payload, uncertainty)
+    return PlantSpec(model, variant, PendulumParameters(**known), payload, uncertainty)
 
 
 def _parse_sampling(r: Reader | None) -> SamplingSpec | None:
@@ -461,6 +462,7 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
                   simulation=simulation if hardware else None, fixed_point=fixed_point if hardware else None,
                   qft=qft)
     root.raise_if_problems()
+    assert name is not None and simulation is not None      # each is None only with a problem reported
     return Design(
         name=name, description=description or "", source=source, sha256=hashlib.sha256(data).hexdigest(),
         plant=plant, controller=controller, prefilter=prefilter, sampling=sampling, encoder=encoder,

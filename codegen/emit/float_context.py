@@ -61,7 +61,9 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
     if sh is None:
         return None
     check_shaper_fits(design, sh, tables.period_s)
-    stages, delays, amps = [], [], []
+    stages: list[dict] = []
+    delays: list[int] = []
+    amps: list[str] = []
     buf = 0
     for st in sh.stages:
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})

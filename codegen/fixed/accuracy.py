@@ -29,6 +29,7 @@ its guaranteed bound.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,7 @@ class PeakRecorder(FixedReference):
         return {n.name: self.peaks[n.name] * n.fmt.lsb for n in self.tables.nodes}
 
 
-def run_set(design) -> list[tuple[str, object, bool]]:
+def run_set(design) -> list[tuple[str, Any, bool]]:
     """(name, scenario, shaped) of the accuracy study."""
     from firmware_sim.scenarios import make_scenario
 

@@ -8,6 +8,8 @@ integers the C was rendered from are on record beside it.
 
 from __future__ import annotations
 
+from typing import Any
+
 from codegen import __version__
 from codegen.design import Design
 from codegen.emit.ctext import comment_text, source_label
@@ -41,7 +43,7 @@ def _state_fields(ft: FixedTables) -> list[Field]:
     d = ft.target.data_t
     counter_t = "uint16_t" if ft.base.counter_bits == 16 else "uint32_t"
     position_t = "int32_t" if ft.base.counter_bits == 16 else "int64_t"
-    fields = [
+    fields: list[Field] = [
         _ArrayField(d, "pre_z", 5 * len(ft.prefilter), "prefilter DF1 states {x1, x2, y1, y2, residue} per section"),
         _ArrayField(d, "ctl_z", 5 * len(ft.controller), "controller DF1 states {x1, x2, y1, y2, residue} per section"),
     ]
@@ -69,7 +71,7 @@ def _unit_text(value: float, unit: str) -> str:
 
 
 def _node_rows(ft: FixedTables) -> list[dict]:
-    rows = []
+    rows: list[dict[str, Any]] = []
     for n in ft.nodes:
         unit = n.unit if n.unit in ("m", "N") else ""
         rows.append({"name": n.name, "format": n.fmt.name, "frac_bits": n.fmt.frac_bits, "unit": n.unit,
@@ -100,7 +102,10 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
         return None
     check_shaper_fits(design, sh, ft.base.period_s)
     d = ft.target.data_t
-    stages, delays, amps, shifts = [], [], [], []
+    stages: list[dict] = []
+    delays: list[int] = []
+    amps: list[str] = []
+    shifts: list[int] = []
     buf = 0
     for st in sh.stages:
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})

@@ -37,6 +37,7 @@ for the design holds ``{"error": <the one-line message>}`` instead.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 from codegen.errors import BuildError
 
@@ -73,7 +74,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
     except BuildError as exc:
         return {"error": str(exc)}
     base = ft.base
-    out = {
+    out: dict[str, Any] = {
         "word_bits": ft.target.word_bits, "accumulator_bits": ft.target.acc_bits,
         "nodes": [n.to_dict() for n in ft.nodes],
         "sections": {"prefilter": _sections(ft.prefilter), "controller": _sections(ft.controller)},

@@ -70,7 +70,8 @@ def _zoh(A, B, C, T):
 
 def loop_radius(plant_abc, num, den, T: float) -> float:
     """Largest closed-loop pole radius (-) of the sampled loop u = G(z) (r - x)."""
-    Ad, Bd, Cd = _zoh(*plant_abc, T)
+    A, B, C = plant_abc
+    Ad, Bd, Cd = _zoh(A, B, C, T)
     num = np.asarray(num, dtype=float)
     den = np.asarray(den, dtype=float)
     n = max(len(num), len(den))

@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 from codegen.design import Design
 from codegen.errors import BuildError
@@ -331,11 +332,11 @@ def _iterate(b: _Builder) -> tuple[dict, dict]:
     e0 = pre0[-1].total + x0
     with _impulse_budget("controller"):
         ctl0 = cascade_bounds([s.as_tuple() for s in b.ctl_f], e0, [0.0] * len(b.ctl_f))
-    fr = {"reference": choose_format(ref0, t.word_bits, h).frac_bits,
-          "position": choose_format(x0, t.word_bits, h).frac_bits,
-          "prefilter": [_choose(n, t, h) for n in pre0],
-          "error": choose_format(e0, t.word_bits, h).frac_bits,
-          "controller": [_choose(n, t, h) for n in ctl0]}
+    fr: dict[str, Any] = {"reference": choose_format(ref0, t.word_bits, h).frac_bits,
+                          "position": choose_format(x0, t.word_bits, h).frac_bits,
+                          "prefilter": [_choose(n, t, h) for n in pre0],
+                          "error": choose_format(e0, t.word_bits, h).frac_bits,
+                          "controller": [_choose(n, t, h) for n in ctl0]}
     for _ in range(MAX_ITERATIONS):
         res = b.run(fr)
         new = {"reference": min(fr["reference"], _choose(res["reference"], t, h)),

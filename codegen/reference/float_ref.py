@@ -36,7 +36,8 @@ from codegen.tables import STATUS_BITS, ControllerTables
 
 __all__ = ["FloatReference", "TYPES"]
 
-TYPES = {"float32": np.float32, "float64": float}
+# The scalar type of each float target: arithmetic on np.float32 rounds to float32 like the C.
+TYPES: dict[str, type] = {"float32": np.float32, "float64": float}
 
 _SAT = STATUS_BITS["FORCE_SATURATED"]
 _REJ = STATUS_BITS["REFERENCE_REJECTED"]

@@ -14,9 +14,11 @@ mean identical closed loops.
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import jinja2
 import numpy as np
@@ -28,6 +30,10 @@ from codegen.emit.render import generate, render_context
 from codegen.emit.writer import write_tree
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
+
+if TYPE_CHECKING:
+    from codegen.reference import FloatReference
+    from codegen.reference.fixed_ref import FixedReference
 
 __all__ = ["TARGET_MACHINES", "Trace", "record_trace", "replay_reference", "adapter_files", "TargetRun",
            "run_on_target", "dense_taps", "ControllerFigures", "measure_figures", "measurement_trace",
@@ -134,18 +140,24 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     """The expected output records: the trace replayed through the Python reference."""
     tables = tables or controller_tables(design)
     fmt = struct.Struct(trace.out_format)
+    # The fixed reference takes and gives codes, the float one metres and newtons: one record format.
+    ref: FixedReference | FloatReference
+    step: Callable[[Any, int], int]
+    reset: Callable[[Any, int], None]
+    force: Callable[[], float]
+    zero: tuple[int, int, float]
     if trace.target in FIXED:
         from codegen.fixed.tables import fixed_tables
         from codegen.reference.fixed_ref import FixedReference
 
-        ref = FixedReference(fixed_tables(design, trace.target, tables))
-        step, reset, force = ref.step_code, ref.reset_code, (lambda: ref.force)
+        fixed_ref = ref = FixedReference(fixed_tables(design, trace.target, tables))
+        step, reset, force = fixed_ref.step_code, fixed_ref.reset_code, (lambda: fixed_ref.force)
         zero = (0, 0, 0)
     else:
         from codegen.reference import FloatReference
 
-        ref = FloatReference(tables, trace.target)
-        step, reset, force = ref.step, ref.reset, (lambda: float(ref.force_n))
+        float_ref = ref = FloatReference(tables, trace.target)
+        step, reset, force = float_ref.step, float_ref.reset, (lambda: float(float_ref.force_n))
         zero = (0, 0, 0.0)
     out = []
     for kind, count, r in trace.records:
@@ -176,6 +188,7 @@ def _dense_fixed(design: Design, target: str, base: dict) -> str:
 
     sparse = replace(design, shaper=replace(design.shaper, structure="sparse"))
     ft = fixed_tables(sparse, target)
+    assert ft.shaper is not None            # the dense baseline exists only for a design with a shaper
     stage = ft.shaper.stages[0]
     dense = [0] * (stage.delays[-1] + 1)
     for d, a in zip(stage.delays, stage.amps):
@@ -452,7 +465,9 @@ def measure_figures(design: Design, target: str, machine: str, opt: str, trace: 
         from codegen.emit.layout import SIZES
 
         word = SIZES[ctx.get("ctype") or ctx["dtype"]]
-        state = state - word * controller_tables(design).shaper.buffer_samples
+        shaper_tables = controller_tables(design).shaper
+        assert shaper_tables is not None    # a dense variant is built only for a design with a shaper
+        state = state - word * shaper_tables.buffer_samples
     return ControllerFigures(
         target=target, machine=machine, opt=opt, variant=variant,
         instructions_per_step=float(net.mean()), instructions_min=int(net.min()), instructions_max=int(net.max()),

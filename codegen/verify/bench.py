@@ -126,6 +126,7 @@ def host_step_cost(design, target: str, steps: int = 1_000_000, trace_steps: int
     dense_ns = lib.bench_dense(r_p, c_p, n, passes)
     word = SIZES[ref_t]
     dense_len = len(dense_taps(design))
+    assert tables.shaper is not None        # the bench needs a shaper (dense_taps above designs it)
     return {
         "target": target,
         "shaper_structure": tables.shaper.structure,
