@@ -12,6 +12,7 @@ payload position as the paper's text prints it, and the other model variant.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +22,10 @@ from codegen.report.variants import paper_shaper_design, with_variant
 from firmware_sim.harness import simulate
 from firmware_sim.metrics import move_metrics
 from firmware_sim.scenarios import make_scenario
+
+if TYPE_CHECKING:
+    from codegen.shaper.design import ShaperDesign
+    from firmware_sim.harness import SimResult
 
 __all__ = ["ClosedLoopResult", "compute_closed_loop", "printed_payload_position", "segment_stats",
            "OPERATOR_DURATION_S", "METRIC_KEYS"]
@@ -41,7 +46,8 @@ def printed_payload_position(result) -> np.ndarray:
 def _position_metrics(result, position) -> dict:
     moves = [move_metrics(result.t, position, m) for m in result.scenario.moves]
     st = [m.settling_time_s for m in moves]
-    return {"settling_time_s": None if any(s is None for s in st) else max(st),
+    settled = [s for s in st if s is not None]
+    return {"settling_time_s": max(settled) if len(settled) == len(st) else None,
             "overshoot_pct": max(m.overshoot_pct for m in moves)}
 
 
@@ -51,7 +57,7 @@ def _metrics(result) -> dict:
 
 def segment_stats(result) -> dict:
     """RMS payload acceleration (m/s^2) and peak |force| (N) while the shaper is on and while it is off."""
-    out = {}
+    out: dict[str, Any] = {}
     for name, mask in (("shaper_on", result.shaper_on), ("shaper_off", ~result.shaper_on)):
         if mask.any():
             out[name] = {"duration_s": float(mask.sum() * result.scenario.period_s),
@@ -95,9 +101,9 @@ class ClosedLoopResult:
     target: str
     square: dict
     step: dict
-    operator: object
-    paper_shaper: object
-    paper_shaper_design: object
+    operator: SimResult
+    paper_shaper: SimResult
+    paper_shaper_design: ShaperDesign
     relative: dict
     relative_variant: str
     modes: list

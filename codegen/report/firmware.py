@@ -23,6 +23,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from codegen.report.common import Figure
 from codegen.report.paper import paper_reported
@@ -203,8 +204,8 @@ def measure_per_step(design, target: str, host_steps: int = 300_000, qemu_steps:
          "source": f"{src}; {target}, {host[target]['dense_registers']} dense registers"},
     ]
     ok, why = targets.toolchain_available()
-    row = {"figure": "cortex_m_instructions", "what": what["cortex_m_instructions"], "value": None,
-           "reason": why if not ok else "", "source": ""}
+    row: dict[str, Any] = {"figure": "cortex_m_instructions", "what": what["cortex_m_instructions"], "value": None,
+                           "reason": why if not ok else "", "source": ""}
     if ok:
         machine = TARGET_MACHINES[target][0]
         run = "square shaped" if design.shaper is not None else "square unshaped"

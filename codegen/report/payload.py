@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,10 @@ from codegen.report.common import Figure
 from codegen.report.variants import with_shaper
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
+
+if TYPE_CHECKING:
+    from codegen.report.montecarlo import MonteCarloResult
+    from codegen.shaper.robustness import RobustnessTable
 
 __all__ = ["PayloadResult", "compute_payload", "study_window_s", "shown_shapers", "SWEEP_MASSES", "ALWAYS_SHOWN"]
 
@@ -86,14 +91,14 @@ class PayloadResult:
     target : str
     """
 
-    table: object
+    table: RobustnessTable
     shown: list
     vibration: dict
     durations_s: dict
     sweep_masses_kg: np.ndarray
     sweep: dict
     window_s: float
-    monte_carlo: object
+    monte_carlo: MonteCarloResult
     nominal_check: dict
     target: str
 

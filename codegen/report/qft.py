@@ -10,8 +10,12 @@ no QFT problem: the section says so, on the page and in ``metrics.json``
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from codegen.report.common import Figure
+
+if TYPE_CHECKING:
+    from codegen.qft.report import QftAnalysis
 
 __all__ = ["QftResult", "compute_qft", "QFT_FIGURE_CAPTIONS"]
 
@@ -41,7 +45,7 @@ class QftResult:
 
     available: bool
     reason: str | None = None
-    analysis: object = field(default=None, repr=False)
+    analysis: QftAnalysis | None = field(default=None, repr=False)
 
     @property
     def section(self) -> dict | None:
@@ -50,14 +54,17 @@ class QftResult:
     def to_dict(self) -> dict:
         if not self.available:
             return {"available": False, "reason": self.reason}
+        section = self.section
+        assert section is not None          # available: the analysis ran
         keys = ("loop_shape", "controller", "prefilter", "worst_case_db", "meets", "meets_all", "margins",
                 "high_frequency_gain_db", "robust_stability", "checks", "comparison")
-        return {"available": True, **{k: self.section[k] for k in keys if k in self.section}}
+        return {"available": True, **{k: section[k] for k in keys if k in section}}
 
     def plot(self, folder) -> list[Figure]:
         """The engine's charts of this analysis (no figure without a QFT problem)."""
         if not self.available:
             return []
+        assert self.analysis is not None
         written = self.analysis.write_plots(folder)
         return [Figure(name, QFT_FIGURE_CAPTIONS.get(name, name)) for name in written]
 
