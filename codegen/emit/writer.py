@@ -32,6 +32,7 @@ import hashlib
 import os
 import secrets
 import stat
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -46,7 +47,7 @@ _SIBLING = ".codegen-new-"  # temporary sibling: f".{folder name}{_SIBLING}<rand
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
-_STEP_HOOK = None
+_STEP_HOOK: Callable[[str], None] | None = None
 """Test hook: called with the name of each step of a write (kill tests stop the process there)."""
 
 

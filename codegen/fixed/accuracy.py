@@ -53,7 +53,8 @@ class PeakRecorder(FixedReference):
                 recorder._see("reference", y)
                 return y
 
-            st.step = step
+            # This instance's stages only: the class's step stays unwrapped.
+            st.step = step  # type: ignore[method-assign]
 
     def _see(self, name: str, v: int) -> None:
         if abs(v) > self.peaks[name]:

@@ -204,8 +204,9 @@ def _margin_fn(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None):
         P = problem.plant.freqresp(sample[None, :], w)
         v = db(closed_loop_response(spec.kind, P, G.freqresp(w), H.freqresp(w), F.freqresp(w)))[0]
         if spec.kind == "tracking":
-            return (db(spec.upper.freqresp(w)) - v) if side == "upper" else (v - db(spec.lower.freqresp(w)))
-        return spec.limit.db_at(w) - v
+            lower, upper = spec.tracking_bounds()
+            return (db(upper.freqresp(w)) - v) if side == "upper" else (v - db(lower.freqresp(w)))
+        return spec.required_limit().db_at(w) - v
 
     return fn
 

@@ -78,7 +78,7 @@ def _family(ax, x, rows, color, logx=False, lw=0.5, alpha=0.6):
     rows = np.asarray(rows, dtype=float)
     xs = np.asarray(x, dtype=float)
     segs = np.stack([np.broadcast_to(xs, rows.shape), rows], axis=-1)
-    ax.add_collection(LineCollection(segs, colors=color, linewidths=lw, alpha=alpha))
+    ax.add_collection(LineCollection(list(segs), colors=color, linewidths=lw, alpha=alpha))
     if logx:
         ax.set_xscale("log")
     ax.update_datalim(np.column_stack([np.repeat(xs[[0, -1]], 2), [rows.min(), rows.max(), rows.min(), rows.max()]]))
@@ -194,6 +194,7 @@ def plot_bounds(bounds, ax=None, spec=None, frequencies=None, loop=None, *, nomi
             ax.contourf(ph, mags, forb, levels=[0.5, 1.5], colors=[c], alpha=0.08)
     _frequency_colorbar(fig, ax, w[idx])
     if loop is not None:
+        assert L0w is not None              # set above with the loop
         x, y = _break_jumps(_wrap(L0p, ph[0]), L0m)
         ax.plot(x, y, "k-", lw=1.6, label="L0 = P0 G")
         for c, j in zip(colors, idx):

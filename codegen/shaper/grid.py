@@ -225,7 +225,7 @@ def _exact(u, a, sequence, period_s, mode, derivatives):
     tau = max(sequence.duration_s, period_s)
     lin_d, lin_a = _linear(u, a)
     for widen in range(4):
-        cand = set()
+        cand: set[int] = set()
         for ui in u:
             k = _on_grid(ui)
             lo, hi = (k, k) if k is not None else (math.floor(ui), math.floor(ui) + 1)
