@@ -206,3 +206,16 @@ def test_more_substeps_change_little(design):
     a = simulate(design, make_controller(design), sc, substeps=1)
     b = simulate(design, make_controller(design), sc, substeps=4)
     assert np.max(np.abs(a.payload_m - b.payload_m)) < 1e-5
+
+
+def test_simulate_without_a_plant_says_so():
+    """A QFT-only design has no plant to simulate: a ValueError, not an AttributeError on None."""
+    from codegen.design import load_design
+    from firmware_sim.harness import simulate
+    from firmware_sim.scenarios import make_scenario
+
+    design = load_design("builtin:qft_example")
+    assert design.plant is None
+    sc = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=0.1, amplitude_m=0.1)
+    with pytest.raises(ValueError, match="without a \\[plant\\]"):
+        simulate(design, None, sc)

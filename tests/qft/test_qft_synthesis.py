@@ -97,3 +97,13 @@ def test_infeasible_problem_raises(pendulum):
     with pytest.raises(SynthesisError):
         synthesize(bad, maxiter=10)
     assert issubclass(SynthesisError, RuntimeError)
+
+
+def test_no_synthesis_round_raises(pendulum):
+    """max_rounds = 0 (possible from Python, refused in a design file) left G = None for the prefilter
+    and the check to trip over; now it is one ValueError naming the option."""
+    from dataclasses import replace
+
+    q = pendulum.qft.with_options(synthesis=replace(pendulum.qft.synthesis, max_rounds=0))
+    with pytest.raises(ValueError, match=r"^max_rounds: got 0, expected at least 1$"):
+        synthesize(q, maxiter=1)
