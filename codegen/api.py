@@ -309,7 +309,8 @@ class VerifyResult:
 
 def _check_loop_design(design: Design, what: str) -> None:
     if design.plant is None or design.controller is None:
-        raise DesignError(Problem("plant", Problem.MISSING, f"a [plant] and a [controller] table ({what} needs a plant)"))
+        raise DesignError(Problem("plant", Problem.MISSING,
+                                  f"a [plant] and a [controller] table ({what} needs a plant)"))
 
 
 def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "host",
@@ -355,23 +356,23 @@ def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "
 
     from codegen import targets
     from codegen.errors import ToolchainError
-    from codegen.proof.cortex_m import record_trace, replay_reference, run_on_target
+    from codegen.proof.cortex_m import TargetRun, record_trace, replay_reference, run_on_target
 
     ok, why = targets.toolchain_available()
     if not ok:
         raise ToolchainError(why)
     trace = record_trace(design, t.name, duration_s)
     expected = replay_reference(design, trace)
-    runs = []
+    qemu_runs: list[TargetRun] = []
     with tempfile.TemporaryDirectory(prefix="codegen-qemu-") as tmp:
         for part in t.parts:
             for opt in opts:
                 r = run_on_target(design, t.name, part, opt, trace, expected, Path(tmp) / f"{part}{opt}")
-                runs.append(r)
+                qemu_runs.append(r)
                 if progress is not None:
                     progress(r)
-    return VerifyResult(t.name, "qemu", sum(r.steps for r in runs),
-                        sum(r.mismatches_vs_reference + r.mismatches_vs_host for r in runs), runs)
+    return VerifyResult(t.name, "qemu", sum(r.steps for r in qemu_runs),
+                        sum(r.mismatches_vs_reference + r.mismatches_vs_host for r in qemu_runs), qemu_runs)
 
 
 # ------------------------------------------------------------------ closed loop
@@ -424,7 +425,8 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
         reach = max(-ref[0], ref[1])
         if amplitude_m is not None and not (_finite(amplitude_m) and 0 < amplitude_m <= reach):
             problems.append(Problem("amplitude_m", amplitude_m,
-                                    f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)", argument=True))
+                                    f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)",
+                                    argument=True))
         period = design.sampling.control_period_s
         longest = MAX_SIMULATION_STEPS * period
         if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
@@ -432,7 +434,8 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
                                     f"a number > 0 and <= {longest:g} (s: at most {MAX_SIMULATION_STEPS} control "
                                     f"periods of {period:g} s)", argument=True))
     if design.plant is None or design.controller is None:
-        problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (simulate needs a plant)"))
+        problems.append(Problem("plant", Problem.MISSING,
+                                "a [plant] and a [controller] table (simulate needs a plant)"))
     if shaper and design.shaper is None:
         problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (needed by shaper=True)"))
     if problems:

@@ -150,6 +150,7 @@ def numeric_target(name: str | NumericTarget, field: str = "target", family: str
         ``field: got 'x', expected one of ...`` (a :class:`~codegen.errors.BuildError`, so a
         :class:`ValueError`).
     """
+    target: NumericTarget | None
     if isinstance(name, NumericTarget):
         target = name
     else:

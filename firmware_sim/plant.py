@@ -15,8 +15,9 @@ State: ``[x, theta1, theta2, x', theta1', theta2']`` (m, rad, m/s, rad/s).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import resources
+from typing import Any
 
 import numpy as np
 import sympy
@@ -84,20 +85,20 @@ class PlantKernel:
     """The compiled plant of one variant."""
 
     variant: str
-    ffi: object
-    lib: object
+    ffi: Any               # cffi.FFI (cffi has no type information)
+    lib: Any               # the compiled extension: its C functions as attributes
     state_size: int
     coef_size: int
 
 
-@lru_cache(maxsize=None)
+@cache
 def plant_kernel(variant: str = "paper") -> PlantKernel:
     """Compile (or load from cache) the C plant of a variant."""
     mod = build_module(f"plant_{variant}", _CDEF, _c_source(variant))
     return PlantKernel(variant, mod.ffi, mod.lib, mod.lib.plant_state_size(), mod.lib.plant_coef_size())
 
 
-@lru_cache(maxsize=None)
+@cache
 def _mass_fn(variant: str):
     params = pendulum.symbols()[0]
     args = [params[n] for n in PendulumParameters.names()]
@@ -111,7 +112,7 @@ def coefficients(params: PendulumParameters, variant: str) -> np.ndarray:
     return np.concatenate([np.asarray(values, dtype=float), minv.reshape(-1)])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _h_numpy(variant: str):
     params, q, qd, _, _ = pendulum.symbols()
     h, b = _h_and_b(variant)

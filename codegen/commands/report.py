@@ -8,10 +8,9 @@ import time
 
 from codegen.commands.paths import require_folder_path
 from codegen.design import load_design
+from codegen.numeric import FLOAT_TARGET_NAMES as TARGETS  # the float C drives the report loop
 
 HELP = "write the design report: a static page with the paper's figures recomputed, and metrics.json"
-
-from codegen.numeric import FLOAT_TARGET_NAMES as TARGETS   # the float C drives the report loop
 
 # ReportOptions fields as the command line spells them (the library names fields, the CLI its flags)
 OPTION_FIELDS = {"verify_duration_s": "--verify-duration"}

@@ -261,7 +261,7 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
     model = r.string("model", choices=PLANT_MODELS)
     variant = r.string("variant", choices=VARIANTS)
     pr = r.section("parameters")
-    values = {}
+    values: dict[str, float | None] = {}
     if pr is not None:
         for name in PendulumParameters.names():
             unit = PARAMETER_UNITS[name]
@@ -282,13 +282,14 @@ def _parse_plant(r: Reader) -> PlantSpec | None:
         scales = py.boolean("inertia_scales_with_mass", default=True)
         if rng is not None:
             payload = PayloadSpec((rng[0], rng[1]), bool(scales))
-    uncertainty = 0.1
+    uncertainty: float | None = 0.1
     dm = r.section("design_model", required=False)
     if dm is not None:
         uncertainty = dm.number("uncertainty", unit="-, fraction of the nominal value", ge=0, lt=1)
-    if model is None or variant is None or pr is None or any(v is None for v in values.values()) or uncertainty is None:
+    known = {k: v for k, v in values.items() if v is not None}
+    if model is None or variant is None or pr is None or len(known) != len(values) or uncertainty is None:
         return None
-    return PlantSpec(model, variant, PendulumParameters(**values), payload, uncertainty)
+    return PlantSpec(model, variant, PendulumParameters(**known), payload, uncertainty)
 
 
 def _parse_sampling(r: Reader | None) -> SamplingSpec | None:
@@ -300,7 +301,8 @@ def _parse_sampling(r: Reader | None) -> SamplingSpec | None:
     if period is None or method is None:
         return None
     if prewarp is not None and prewarp >= 3.141592653589793 / period:
-        r.problem("prewarp_rad_s", prewarp, f"a frequency below the Nyquist frequency {3.141592653589793 / period:g} rad/s")
+        r.problem("prewarp_rad_s", prewarp,
+                  f"a frequency below the Nyquist frequency {3.141592653589793 / period:g} rad/s")
         return None
     return SamplingSpec(period, method, prewarp)
 
@@ -312,7 +314,7 @@ def _parse_encoder(r: Reader | None) -> EncoderSpec | None:
     quad = r.integer("quadrature", choices=(1, 2, 4))
     lead = r.number("lead_m_per_rev", unit="m per revolution", gt=0, le=RANGE_LIMIT_M)
     bits = r.integer("counter_bits", choices=(16, 32))
-    if None in (cpr, quad, lead, bits):
+    if cpr is None or quad is None or lead is None or bits is None:
         return None
     return EncoderSpec(cpr, quad, lead, bits)
 
@@ -324,7 +326,7 @@ def _parse_actuator(r: Reader | None) -> ActuatorSpec | None:
     bits = r.integer("dac_bits", ge=8, le=24)
     rng = r.number_list("dac_range_v", unit="V", min_len=2, max_len=2, increasing=True, ge=-1e3, le=1e3)
     gain = r.number("amplifier_gain_n_per_v", unit="N/V", ge=MAGNITUDE_RANGE[0], le=MAGNITUDE_RANGE[1])
-    if None in (limit, bits, rng, gain):
+    if limit is None or bits is None or rng is None or gain is None:
         return None
     spec = ActuatorSpec(limit, bits, (rng[0], rng[1]), gain)
     # The saturated force must be producible by the DAC in both directions.
@@ -373,7 +375,7 @@ def _parse_simulation(r: Reader | None, counter_bits: int | None) -> SimulationS
     sub = r.integer("rk4_substeps", default=d.rk4_substeps, ge=1, le=1000)
     top = (1 << counter_bits) - 1 if counter_bits else (1 << 32) - 1
     start = r.integer("encoder_start_count", unit="counts", default=d.encoder_start_count, ge=0, le=top)
-    if None in (duration, amplitude, period, sub, start):
+    if duration is None or amplitude is None or period is None or sub is None or start is None:
         return None
     return SimulationSpec(duration, amplitude, period, sub, start)
 
@@ -444,7 +446,8 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     fixed_point = parse_fixed_point(root.section("fixed_point", required=False))
 
     if plant_r is None and qft_r is None:
-        root.problems.append(Problem("plant", Problem.MISSING, "a [plant] table, or a [qft] table for a QFT-only design"))
+        root.problems.append(Problem("plant", Problem.MISSING,
+                                     "a [plant] table, or a [qft] table for a QFT-only design"))
     root.finish()
     # Fields against each other, each only when it parsed (a bad field is already reported);
     # a QFT-only design has no hardware, so its default sampling, sensor and limits are not checked.
@@ -457,6 +460,7 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
                   simulation=simulation if hardware else None, fixed_point=fixed_point if hardware else None,
                   qft=qft)
     root.raise_if_problems()
+    assert name is not None and simulation is not None      # each is None only with a problem reported
     return Design(
         name=name, description=description or "", source=source, sha256=hashlib.sha256(data).hexdigest(),
         plant=plant, controller=controller, prefilter=prefilter, sampling=sampling, encoder=encoder,

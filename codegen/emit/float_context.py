@@ -29,8 +29,10 @@ def _state_fields(tables: ControllerTables, ctype: str) -> list[Field]:
     counter_t = "uint16_t" if tables.counter_bits == 16 else "uint32_t"
     position_t = "int32_t" if tables.counter_bits == 16 else "int64_t"
     fields = [
-        Field(ctype, "pre_z", 2 * len(tables.prefilter.sections), "prefilter DF2T states {z1, z2} per section (m)", True),
-        Field(ctype, "ctl_z", 2 * len(tables.controller.sections), "controller DF2T states {z1, z2} per section (N)", True),
+        Field(ctype, "pre_z", 2 * len(tables.prefilter.sections),
+              "prefilter DF2T states {z1, z2} per section (m)", True),
+        Field(ctype, "ctl_z", 2 * len(tables.controller.sections),
+              "controller DF2T states {z1, z2} per section (N)", True),
     ]
     if tables.shaper is not None:
         fields += [
@@ -56,7 +58,9 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
     if sh is None:
         return None
     check_shaper_fits(design, sh, tables.period_s)
-    stages, delays, amps = [], [], []
+    stages: list[dict] = []
+    delays: list[int] = []
+    amps: list[str] = []
     buf = 0
     for st in sh.stages:
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})

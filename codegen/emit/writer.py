@@ -32,6 +32,7 @@ import hashlib
 import os
 import secrets
 import stat
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -46,7 +47,7 @@ _SIBLING = ".codegen-new-"  # temporary sibling: f".{folder name}{_SIBLING}<rand
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
-_STEP_HOOK = None
+_STEP_HOOK: Callable[[str], None] | None = None
 """Test hook: called with the name of each step of a write (kill tests stop the process there)."""
 
 
@@ -239,7 +240,7 @@ def _refuse_links(folder: Path, shown: str, rels, option: str | None) -> None:
                           "not even with --force)", option)
 
 
-def check_destination(folder: Path, *, force: bool = False, option: str | None = None) -> None:
+def check_destination(folder: str | Path, *, force: bool = False, option: str | None = None) -> None:
     """Raise :class:`BuildError` unless ``folder`` can receive a write by codegen; nothing is written.
 
     It must be a new path under folders (not files), an empty folder, or a

@@ -196,7 +196,8 @@ def quantize_section(s: Section, in_frac: int, out_frac: int, t: FixedTarget, *,
                          f"{sum(abs(v) for v in values):.6g}, the b's scaled by 2^{out_frac - in_frac} for the node "
                          f"formats)")
     shift = t.word_bits - 1 - p
-    ints = tuple(to_fixed(v, shift) for v in values)
+    b0, b1, b2, a1, a2 = (to_fixed(v, shift) for v in values)
+    ints = (b0, b1, b2, a1, a2)
     bias = 0 if feedback else 1 << (shift - 1)
     b = sum(ints[:3])
     a = sum(ints[3:])
@@ -219,6 +220,7 @@ def choose_scale(value, t: FixedTarget, *, max_input: int, where: str, max_shift
     represents ``value`` exactly. ``field`` (and its value ``field_value``, by default the
     constant) names the design-file field in the error when no scale fits.
     """
+    assert t.acc_bits is not None, "a fixed-point target"   # float targets are never quantized
     top = t.acc_bits - 2 if max_shift is None else max_shift
     best = None
     for shift in range(0, top + 1):

@@ -32,7 +32,7 @@ __all__ = ["plant_family", "loop_radius", "stability_check", "PAYLOAD_SAMPLES"]
 PAYLOAD_SAMPLES = 11
 
 
-def plant_family(design) -> list[tuple[str, tuple]]:
+def plant_family(design) -> list[tuple[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
     """(label, (A, B, C)) continuous-time SISO models from force (N) to slider position x (m)."""
     from codegen.models import linear_model, lumped_mass_plant
 
@@ -70,7 +70,8 @@ def _zoh(A, B, C, T):
 
 def loop_radius(plant_abc, num, den, T: float) -> float:
     """Largest closed-loop pole radius (-) of the sampled loop u = G(z) (r - x)."""
-    Ad, Bd, Cd = _zoh(*plant_abc, T)
+    A, B, C = plant_abc
+    Ad, Bd, Cd = _zoh(A, B, C, T)
     num = np.asarray(num, dtype=float)
     den = np.asarray(den, dtype=float)
     n = max(len(num), len(den))
@@ -108,7 +109,7 @@ def stability_check(design, ft) -> dict:
     T = ft.base.period_s
     num_f, den_f = ft.base.controller.num, ft.base.controller.den
     num_q, den_q = cascade_tf([Section(*q.real_units) for q in ft.controller])
-    plants = []
+    plants: list[dict] = []
     for label, abc in plant_family(design):
         rf = loop_radius(abc, num_f, den_f, T)
         rq = loop_radius(abc, num_q, den_q, T)

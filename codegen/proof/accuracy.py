@@ -29,6 +29,7 @@ its guaranteed bound.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +53,8 @@ class PeakRecorder(FixedReference):
                 recorder._see("reference", y)
                 return y
 
-            st.step = step
+            # This instance's stages only: the class's step stays unwrapped.
+            st.step = step  # type: ignore[method-assign]
 
     def _see(self, name: str, v: int) -> None:
         if abs(v) > self.peaks[name]:
@@ -82,7 +84,7 @@ class PeakRecorder(FixedReference):
         return {n.name: self.peaks[n.name] * n.fmt.lsb for n in self.tables.nodes}
 
 
-def run_set(design) -> list[tuple[str, object, bool]]:
+def run_set(design) -> list[tuple[str, Any, bool]]:
     """(name, scenario, shaped) of the accuracy study."""
     from firmware_sim.scenarios import make_scenario
 

@@ -14,9 +14,11 @@ mean identical closed loops.
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
+from typing import Any
 
 import jinja2
 import numpy as np
@@ -27,7 +29,7 @@ from codegen.emit.literals import c_real
 from codegen.emit.render import generate, render_context
 from codegen.emit.writer import write_tree
 from codegen.numeric import numeric_target
-from codegen.reference import reference_for
+from codegen.reference import FixedReference, reference_for
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
@@ -135,12 +137,19 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     """The expected output records: the trace replayed through the Python reference."""
     tables = tables or controller_tables(design)
     fmt = struct.Struct(trace.out_format)
+    # The fixed reference takes and gives codes, the float one metres and newtons: one record format.
     ref = reference_for(design, trace.target, tables)
-    if numeric_target(trace.target, "target").fixed:
-        step, reset, force = ref.step_code, ref.reset_code, (lambda: ref.force)
+    step: Callable[[Any, int], int]
+    reset: Callable[[Any, int], None]
+    force: Callable[[], float]
+    zero: tuple[int, int, float]
+    if isinstance(ref, FixedReference):
+        fixed_ref = ref
+        step, reset, force = fixed_ref.step_code, fixed_ref.reset_code, (lambda: fixed_ref.force)
         zero = (0, 0, 0)
     else:
-        step, reset, force = ref.step, ref.reset, (lambda: float(ref.force_n))
+        float_ref = ref
+        step, reset, force = float_ref.step, float_ref.reset, (lambda: float(float_ref.force_n))
         zero = (0, 0, 0.0)
     out = []
     for kind, count, r in trace.records:
@@ -156,7 +165,7 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
     return b"".join(out)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _env() -> jinja2.Environment:
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates_dir() / "targets")),
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True, autoescape=False)
@@ -169,8 +178,10 @@ def _dense_fixed(design: Design, target: str, base: dict) -> str:
     from codegen.emit.literals import c_int
     from codegen.tables.fixed import fixed_tables
 
+    assert design.shaper is not None        # the dense baseline exists only for a design with a shaper
     sparse = replace(design, shaper=replace(design.shaper, structure="sparse"))
     ft = fixed_tables(sparse, target)
+    assert ft.shaper is not None            # the dense baseline exists only for a design with a shaper
     stage = ft.shaper.stages[0]
     dense = [0] * (stage.delays[-1] + 1)
     for d, a in zip(stage.delays, stage.amps):
@@ -448,7 +459,9 @@ def measure_figures(design: Design, target: str, machine: str, opt: str, trace: 
         from codegen.emit.layout import SIZES
 
         word = SIZES[ctx.get("ctype") or ctx["dtype"]]
-        state = state - word * controller_tables(design).shaper.buffer_samples
+        shaper_tables = controller_tables(design).shaper
+        assert shaper_tables is not None    # a dense variant is built only for a design with a shaper
+        state = state - word * shaper_tables.buffer_samples
     return ControllerFigures(
         target=target, machine=machine, opt=opt, variant=variant,
         instructions_per_step=float(net.mean()), instructions_min=int(net.min()), instructions_max=int(net.max()),

@@ -66,7 +66,10 @@ def forbidden_pieces(table: ConstraintTable, u: np.ndarray, rows=None):
         los.append(lo)
         his.append(hi)
     width = max(x.shape[-1] for x in los)
-    pad = (lambda x: np.concatenate([x, np.full(x.shape[:-1] + (width - x.shape[-1],), np.inf)], axis=-1))
+
+    def pad(x):
+        return np.concatenate([x, np.full(x.shape[:-1] + (width - x.shape[-1],), np.inf)], axis=-1)
+
     return np.concatenate([pad(x) for x in los], axis=0), np.concatenate([pad(x) for x in his], axis=0)
 
 
@@ -104,7 +107,7 @@ class Bounds:
     combined: tuple
     tables: dict = field(repr=False)
     templates: Templates = field(repr=False)
-    problem: QftProblem = field(repr=False, default=None)
+    problem: QftProblem | None = field(repr=False, default=None)
 
     def forbidden(self, spec: str | None = None):
         """(lo_db, hi_db) of one spec, or of the intersection when ``spec`` is None."""

@@ -19,7 +19,8 @@ __all__ = ["FloatReference", "FixedReference", "REFERENCES", "reference_for"]
 REFERENCES = {"FloatReference": FloatReference, "FixedReference": FixedReference}
 
 
-def reference_for(design, target: str | NumericTarget, tables: ControllerTables | None = None):
+def reference_for(design, target: str | NumericTarget,
+                  tables: ControllerTables | None = None) -> FloatReference | FixedReference:
     """A fresh Python reference controller of ``design`` for ``target``.
 
     Parameters

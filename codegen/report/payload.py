@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,10 @@ from codegen.report.common import Figure
 from codegen.report.variants import with_shaper
 from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
+
+if TYPE_CHECKING:
+    from codegen.report.montecarlo import MonteCarloResult
+    from codegen.shaper.robustness import RobustnessTable
 
 __all__ = ["PayloadResult", "compute_payload", "study_window_s", "shown_shapers", "SWEEP_MASSES", "ALWAYS_SHOWN"]
 
@@ -45,7 +50,7 @@ def study_window_s(design, unshaped_settling_s) -> float:
 
 
 def shown_shapers(table) -> list[tuple[str, tuple[str, ...]]]:
-    """``(label, types per mode)`` of the shapers the section compares: ZV, ZVD, EI, the recommendations, the design's."""
+    """``(label, types per mode)`` of the shapers compared: ZV, ZVD, EI, the recommendations, the design's."""
     n = len(table.design_modes)
     shown = [(t.upper(), (t,) * n) for t in ALWAYS_SHOWN]
     picks = [("recommended", table.recommendation.candidate if table.recommendation else None),
@@ -86,14 +91,14 @@ class PayloadResult:
     target : str
     """
 
-    table: object
+    table: RobustnessTable
     shown: list
     vibration: dict
     durations_s: dict
     sweep_masses_kg: np.ndarray
     sweep: dict
     window_s: float
-    monte_carlo: object
+    monte_carlo: MonteCarloResult
     nominal_check: dict
     target: str
 
@@ -152,7 +157,7 @@ class PayloadResult:
 
 def compute_payload(design, sd, controllers, *, unshaped_settling_s, samples: int, seed: int, workers: int,
                     stream=None) -> PayloadResult:
-    """The section; ``controllers`` a ControllerCache (target of the sweep), progress of the Monte Carlo on ``stream``."""
+    """The section; ``controllers`` a ControllerCache (target of the sweep), Monte Carlo progress on ``stream``."""
     from codegen.proof.controllers import make_controller
     from codegen.report.montecarlo import run_monte_carlo
     from codegen.shaper import shaper

@@ -37,6 +37,7 @@ for the design holds ``{"error": <the one-line message>}`` instead.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 from codegen.numeric import FIXED_TARGET_NAMES
 from codegen.errors import BuildError
@@ -74,7 +75,7 @@ def target_section(design, target: str, *, simulate: bool = True, float_runs: di
     except BuildError as exc:
         return {"error": str(exc)}
     base = ft.base
-    out = {
+    out: dict[str, Any] = {
         "word_bits": ft.target.word_bits, "accumulator_bits": ft.target.acc_bits,
         "nodes": [n.to_dict() for n in ft.nodes],
         "sections": {"prefilter": _sections(ft.prefilter), "controller": _sections(ft.controller)},
@@ -138,7 +139,8 @@ def format_fixed_text(section: dict) -> list[str]:
                          f"bound {n['guaranteed_bound']:.5g}{peak_text}")
         st = t.get("stability")
         if st:
-            lines.append(f"    stability after quantization: sections {'stable' if st['sections_stable'] else 'UNSTABLE'}, "
+            lines.append("    stability after quantization: "
+                         f"sections {'stable' if st['sections_stable'] else 'UNSTABLE'}, "
                          f"loop {'stable' if st['loop_stable'] else 'UNSTABLE'} on {len(st['loop'])} plants "
                          f"(max pole radius {st['max_radius_quantized']:.6f}, float64 {st['max_radius_float64']:.6f})")
         acc = t.get("accuracy")
