@@ -239,12 +239,10 @@ def test_design_directory_missing_or_too_big(tmp_path, capsys):
 
 
 def test_an_unexpected_os_error_is_still_one_line(capsys, monkeypatch):
-    from codegen.commands import design as design_cmd
-
     def boom(*a, **k):
         raise PermissionError(13, "Permission denied", "/some/where")
 
-    monkeypatch.setattr(design_cmd, "load_design", boom)
+    monkeypatch.setattr("codegen.design.load_design", boom)     # the command imports it when it runs
     status, _, err = _cli(capsys, "design")
     assert status == 2 and _one_line(err) == ("codegen design: /some/where: got EACCES (Permission denied), expected "
                                               "a file-system operation that succeeds")
@@ -293,9 +291,7 @@ def test_build_refuses_a_folder_with_a_foreign_file_before_any_work(tmp_path, ca
     target = tmp_path / "pendulum" / "float32"
     (target / "thesis.tex").write_text("my thesis")
     before = _snapshot(tmp_path)
-    from codegen.commands import build
-
-    monkeypatch.setattr(build, "generate", lambda *a: pytest.fail("computed before refusing"))
+    monkeypatch.setattr("codegen.emit.render.generate", lambda *a: pytest.fail("computed before refusing"))
     status, out, err = _cli(capsys, "build", "--target", "float32", "--out", str(tmp_path))
     assert status == 2 and out == ""
     line = _one_line(err)

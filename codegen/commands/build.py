@@ -14,9 +14,7 @@ import tempfile
 from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
-from codegen.design import load_design
-from codegen.emit.render import TARGETS, generate
-from codegen.emit.writer import check_destination, read_tree, write_tree
+from codegen.numeric_targets import TARGETS
 
 HELP = "emit the generated C of a design for a target into OUT/<design>/<target>/ (atomic, reproducible)"
 
@@ -35,6 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, dict[str, bytes]]:
     from codegen import targets
+    from codegen.emit.writer import read_tree
     from codegen.targets.controller import TARGET_MACHINES, adapter_files
 
     out = {}
@@ -57,6 +56,10 @@ def _folders(args, design) -> tuple[Path, dict[str, Path]]:
 
 
 def run(args, out) -> int:
+    from codegen.design import load_design
+    from codegen.emit.render import generate
+    from codegen.emit.writer import check_destination, write_tree
+
     require_folder_path(args.out, "--out")
     design = load_design(args.design)
     folder, machine_folders = _folders(args, design)

@@ -11,9 +11,7 @@ import difflib
 from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
-from codegen.design import load_design
-from codegen.emit.render import TARGETS, generate
-from codegen.emit.writer import read_tree, with_manifest
+from codegen.numeric_targets import TARGETS
 
 HELP = "regenerate every target of the design and diff against the committed generated/ folder"
 
@@ -23,6 +21,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args, out) -> int:
+    from codegen.design import load_design
+    from codegen.emit.render import generate
+    from codegen.emit.writer import read_tree, with_manifest
+
     require_folder_path(args.out, "--out")
     design = load_design(args.design)
     stale = 0

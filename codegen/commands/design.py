@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 
-from codegen.design import load_design
-from codegen.design_report import design_report, format_text
 from codegen.errors import DesignError, Problem
 
 HELP = "report on a design: linearized plant, QFT checks, closed-loop modes, shaper"
@@ -35,6 +33,9 @@ def _check_qft_options(args, design) -> None:
 
 
 def run(args, out) -> int:
+    from codegen.design import load_design
+    from codegen.design_report import design_report, format_text
+
     design = load_design(args.design)
     _check_qft_options(args, design)
     report = design_report(design, loop_shape=args.loop_shape, plot_dir=args.plot)

@@ -7,7 +7,6 @@ import sys
 import time
 
 from codegen.commands.paths import require_folder_path
-from codegen.design import load_design
 
 HELP = "write the design report: a static page with the paper's figures recomputed, and metrics.json"
 
@@ -33,6 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args, out) -> int:
+    from codegen.design import load_design
     from codegen.report import ReportOptions, build_report, check_out_dir, validate, write_report
 
     t0 = time.perf_counter()

@@ -6,8 +6,6 @@ import argparse
 import math
 import os
 
-from codegen.design import load_design
-from codegen.design.physics import MAX_SIMULATION_STEPS
 from codegen.errors import DesignError, Problem
 
 HELP = "run the closed loop on the nonlinear plant and print settling time, overshoot, force, acceleration"
@@ -35,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _check_args(args, design) -> None:
     """Option values against the design: the amplitude inside the reference range, the run within the step budget."""
+    from codegen.design.physics import MAX_SIMULATION_STEPS
+
     problems = []
     ref = design.limits.reference_range_m
     reach = max(-ref[0], ref[1])
@@ -83,6 +83,7 @@ def _check_plot_path(path: str) -> None:
 
 def run(args, out) -> int:
     from codegen.controllers import make_controller
+    from codegen.design import load_design
     from firmware_sim.harness import simulate
     from firmware_sim.scenarios import make_scenario
 

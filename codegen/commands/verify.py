@@ -14,9 +14,8 @@ import math
 import tempfile
 from pathlib import Path
 
-from codegen.design import load_design
-from codegen.emit.render import TARGETS
 from codegen.errors import DesignError, Problem, ToolchainError
+from codegen.numeric_targets import TARGETS
 
 HELP = "build the generated C and compare it bit for bit with the Python reference in closed loop (host or qemu)"
 
@@ -100,6 +99,8 @@ def _qemu(args, design, out) -> int:
 
 
 def run(args, out) -> int:
+    from codegen.design import load_design
+
     design = load_design(args.design)
     _check(args, design)
     return _qemu(args, design, out) if args.on == "qemu" else _host(args, design, out)

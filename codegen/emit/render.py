@@ -26,12 +26,12 @@ from codegen.design import Design
 from codegen.emit.ctext import source_label
 from codegen.emit.literals import fit_int
 from codegen.errors import BuildError
+from codegen.numeric_targets import TARGETS
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
 __all__ = ["generate", "TARGETS", "api_section", "render_context"]
 
-TARGETS = ("float32", "float64", "q31", "q15")
 API_BEGIN = "/* BEGIN API"
 API_END = "/* END API */"
 
