@@ -164,7 +164,8 @@ def _assert_completes(args, text, tmp_path):
         assert lines and all(LINE.match(ln.split(": ", 1)[1]) for ln in lines), err
 
 
-@pytest.mark.parametrize("what", ["template", "phases", "check plants", "check density", "frequencies"])
+@pytest.mark.parametrize("what", ["template", *(pytest.param(w, marks=pytest.mark.slow)    # fast lane: one bound
+                                                for w in ("phases", "check plants", "check density", "frequencies"))])
 def test_qft_extremes_run_within_the_budget_and_one_past_is_refused(what, tmp_path):
     text = _text("qft_example")
     if what == "template":
@@ -202,6 +203,7 @@ def test_qft_extremes_run_within_the_budget_and_one_past_is_refused(what, tmp_pa
     _assert_completes(["design"], t, tmp_path)
 
 
+@pytest.mark.slow
 def test_pendulum_template_at_its_largest_runs_design_and_build(tmp_path):
     v, t, past = _largest_accepted(_text("pendulum"), "template_points = 5 ", "template_points = {} ", range(5, 60))
     assert past.startswith("qft.template_points: got ")
@@ -301,7 +303,7 @@ def test_simulate_at_the_longest_run_completes_within_the_budget(tmp_path):
     assert rc == 0 and "Traceback" not in err, err[-2000:]
 
 
-@pytest.mark.parametrize("line,value", [("m  = 0.1 ", 1e6), ("l2 = 0.7", 1e-6)])
+@pytest.mark.parametrize("line,value", [("m  = 0.1 ", 1e6), pytest.param("l2 = 0.7", 1e-6, marks=pytest.mark.slow)])
 def test_plant_parameter_extremes_simulate_and_build_or_are_one_line(tmp_path, line, value):
     name = line.split()[0]
     text = _sub(_text("pendulum"), line, f"{name} = {value!r}")

@@ -191,7 +191,8 @@ def test_q15_refusals_are_in_field_form(base, old, new):
 COMMANDS = [["design"], ["build", "--target", "float32"], ["build", "--target", "q15"], ["simulate"]]
 
 
-@pytest.mark.parametrize("design", ["builtin:pendulum", "builtin:qft_example"])
+# The pendulum runs every command in full (25 s); the fast lane keeps the QFT example, which runs the same commands.
+@pytest.mark.parametrize("design", [pytest.param("builtin:pendulum", marks=pytest.mark.slow), "builtin:qft_example"])
 def test_no_python_warning_on_the_shipped_designs(tmp_path, design):
     """Every command with warnings as errors: a new warning fails here instead of being recorded quietly."""
     env = {**os.environ, "PYTHONWARNINGS": "error"}
@@ -244,7 +245,7 @@ def test_a_plant_too_stiff_for_the_rk4_step_is_refused():
 
 # --------------------------------------------------------------- prefilter DC gain, runs that do not settle
 @pytest.mark.parametrize("old,new", [
-    (PREFILTER, "gain = 36.0\nzeros = []\npoles = [-6.0, -6.0]"),
+    pytest.param(PREFILTER, "gain = 36.0\nzeros = []\npoles = [-6.0, -6.0]", marks=pytest.mark.slow),
     ("gain = 1955.8085", "gain = 1.0"),
 ], ids=["double-pole", "soft-controller"])
 def test_design_text_reports_a_run_that_does_not_settle(tmp_path, capsys, old, new):
@@ -259,6 +260,7 @@ def test_design_text_reports_a_run_that_does_not_settle(tmp_path, capsys, old, n
     assert against and any("settling time change n/a (not settled)" in ln for ln in against), against
 
 
+@pytest.mark.slow
 def test_a_non_minimum_phase_prefilter_is_accepted(tmp_path, capsys):
     # A right-half-plane zero is legal (it undershoots, then arrives): with a negative gain F(0) = +1.
     f = tmp_path / "nmp.toml"

@@ -10,7 +10,9 @@ unbounded memory.
 
 ``CODEGEN_FUZZ_CASES`` sets the cases per design (default 32, about a minute
 on 2 cores; the deep lane is ``CODEGEN_FUZZ_CASES=400``); ``CODEGEN_FUZZ_SEED``
-draws another corpus.
+draws another corpus. The fast lane (``pytest -m 'not slow'``) runs one case of
+each field class of the QFT example (:func:`fast_share`, ten cases); the full run
+adds the rest of the corpus, so together they run every case once.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 import pytest
 
 from .corpus import DESIGNS, make_cases
+from .worker import TARGETS
 
 CASES = int(os.environ.get("CODEGEN_FUZZ_CASES", "32"))
 SEED = int(os.environ.get("CODEGEN_FUZZ_SEED", "11"))
@@ -44,13 +47,42 @@ def test_corpus_covers_every_field_class():
     assert make_cases(max(CASES, 16), SEED) == cases  # reproducible from the seed
 
 
-@pytest.fixture(scope="module")
-def verdicts(tmp_path_factory):
-    """Run the whole corpus on two worker processes at once; {case id: verdict}."""
+# The fast lane's design: it has every field class (hostile plant expressions included), and a case it
+# accepts costs about 2 s where an accepted pendulum case costs 20 to 40 s (its design report runs the
+# fixed-point closed loops).
+FAST_DESIGN = "qft_example"
+
+
+def fast_share(cases: list[dict]) -> list[dict]:
+    """The first case of each field class of :data:`FAST_DESIGN`: the fast lane's part of the corpus."""
+    first: dict[str, dict] = {}
+    for c in cases:
+        if c["design"] == FAST_DESIGN:
+            first.setdefault(c["class"], c)
+    return list(first.values())
+
+
+def _share(part: str) -> list[dict]:
+    """The cases of one part of the corpus: ``fast`` (:func:`fast_share`) or ``rest``.
+
+    Case ``p`` of the corpus builds ``TARGETS[(p // WORKERS) % 4]`` whichever part it is
+    in: the targets the whole corpus built when it ran in one piece.
+    """
+    cases = [dict(c, target=TARGETS[(p // WORKERS) % len(TARGETS)]) for p, c in enumerate(make_cases(CASES, SEED))]
+    fast = {c["id"] for c in fast_share(cases)}
+    return [c for c in cases if (c["id"] in fast) == (part == "fast")]
+
+
+def test_the_fast_share_reaches_every_field_class():
+    cases = make_cases(max(CASES, 16), SEED)
+    fast = fast_share(cases)
+    assert sorted(c["class"] for c in fast) == sorted({c["class"] for c in cases})
+
+
+def _run_corpus(cases: list[dict], tmp) -> dict[str, dict]:
+    """Run ``cases`` on two worker processes at once; {case id: verdict}."""
     if shutil.which("gcc") is None:
         pytest.skip("gcc is needed to compile what the fuzzed builds emit")
-    tmp = tmp_path_factory.mktemp("fuzz")
-    cases = make_cases(CASES, SEED)
     env = dict(os.environ, PYTHONWARNINGS="always")
     procs = []
     for w in range(WORKERS):
@@ -78,9 +110,21 @@ def verdicts(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("design", DESIGNS)
-def test_fuzzed_design_files(design, verdicts):
-    ids = [c["id"] for c in make_cases(CASES, SEED) if c["design"] == design]
+@pytest.fixture(scope="module")
+def fast_verdicts(tmp_path_factory):
+    return _run_corpus(_share("fast"), tmp_path_factory.mktemp("fuzz-fast"))
+
+
+@pytest.fixture(scope="module")
+def rest_verdicts(tmp_path_factory):
+    return _run_corpus(_share("rest"), tmp_path_factory.mktemp("fuzz-rest"))
+
+
+@pytest.mark.parametrize("part,design", [("fast", FAST_DESIGN),
+                                         *(pytest.param("rest", d, marks=pytest.mark.slow) for d in DESIGNS)])
+def test_fuzzed_design_files(part, design, request):
+    verdicts = request.getfixturevalue(f"{part}_verdicts")
+    ids = [c["id"] for c in _share(part) if c["design"] == design]
     missing = [i for i in ids if i not in verdicts]
     assert not missing, f"no verdict for {missing[:10]}"
     mine = [verdicts[i] for i in ids]
@@ -88,8 +132,10 @@ def test_fuzzed_design_files(design, verdicts):
     assert not failures, f"{len(failures)} problem(s):\n" + "\n".join(failures[:40])
 
 
-def test_the_corpus_reaches_the_compiler_and_the_closed_loop(verdicts):
+@pytest.mark.slow
+def test_the_corpus_reaches_the_compiler_and_the_closed_loop(fast_verdicts, rest_verdicts):
     """A corpus that only ever hits validation proves little: some cases must build and run."""
+    verdicts = {**fast_verdicts, **rest_verdicts}
     pend = [v for v in verdicts.values() if v["id"].startswith("pendulum/")]
     built = sum(v["exits"].get("build") == 0 for v in verdicts.values())
     simulated = sum(v["exits"].get("simulate") == 0 for v in pend)

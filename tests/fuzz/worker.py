@@ -10,7 +10,7 @@ the results file as soon as it is known, so the parent sees how far a worker
 that died got.
 
 For every case, in a fresh empty folder: ``codegen design --json``,
-``codegen build --target T --out out`` (T rotates over the four targets) and
+``codegen build --target T --out out`` (T is the case's ``target``, else it rotates over the four) and
 ``codegen simulate --json --duration 3`` (the closed loop on the plant). A
 case passes when each command either
 
@@ -129,7 +129,7 @@ def run_case(case: dict, index: int, tmp: Path) -> dict:
     work.mkdir()
     design = tmp / f"case{index}.toml"
     design.write_text(case["text"], encoding="utf-8")
-    target = TARGETS[index % len(TARGETS)]
+    target = case.get("target") or TARGETS[index % len(TARGETS)]
     bad: list[str] = []
     timings: dict[str, float] = {}
     exits: dict[str, object] = {}

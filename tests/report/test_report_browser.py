@@ -18,6 +18,7 @@ pytestmark = [pytest.mark.browser,
                                  reason="chromium is not installed (Debian: apt-get install chromium; .ci/run does)")]
 
 
+@pytest.mark.slow
 def test_report_page_loads_without_errors_and_every_image_decodes(full_report):
     from PIL import Image
 

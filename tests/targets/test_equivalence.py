@@ -38,7 +38,7 @@ def _mismatch_report(got: np.ndarray, want: np.ndarray) -> str:
     return f"{bad.size} of {want.size} records differ, first at {i}: {got[i]!r} != {want[i]!r}"
 
 
-@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])   # fast lane: -O2 on every part
 @pytest.mark.parametrize("target,variant", CASES)
 def test_target_matches_host_and_reference(build, host_output, reference_output, target, variant, opt):
     x = stand_in.inputs(variant)

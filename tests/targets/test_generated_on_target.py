@@ -34,7 +34,7 @@ def traces(design):
 
 
 @pytest.mark.parametrize("target", ALL)
-@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])   # fast lane: -O2 per target
 def test_emulated_target_is_bit_identical(design, traces, tmp_path, target, opt):
     trace, expected = traces[target]
     assert trace.steps == 10 * int(DURATION_S * 1000)
@@ -64,7 +64,7 @@ def test_release_objects_hold_no_fused_multiply_add(design, tmp_path, target, op
         assert targets.fma_instructions(image.object_for(src)) == [], src
 
 
-@pytest.mark.parametrize("target,machine", [("float32", "m4f"), ("q31", "m3")])
+@pytest.mark.parametrize("target,machine", [("float32", "m4f"), pytest.param("q31", "m3", marks=pytest.mark.slow)])
 def test_figures_and_the_dense_baseline(design, traces, tmp_path, target, machine):
     trace, _ = traces[target]
     mt = measurement_trace(trace, steps=3000)

@@ -30,7 +30,7 @@ def test_counts_are_repeatable(build, target, variant):
     assert first.mean == targets.measure_instructions(image, x)
 
 
-@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])   # fast lane: -O2 on every part
 @pytest.mark.parametrize("target,variant", CASES)
 def test_two_sections_cost_more_than_one(build, target, variant, opt):
     x = stand_in.inputs(variant, n=RECORDS).tobytes()
