@@ -10,6 +10,20 @@ import pytest
 matplotlib.use("Agg")
 
 
+def pytest_collection_modifyitems(config, items):
+    """Benchmarks run only when asked for by name (``-m benchmark``).
+
+    pyproject's ``-m 'not benchmark'`` is replaced by any ``-m`` on the command line, so
+    without this the fast lane ``pytest -m 'not slow'`` would run the benchmarks too.
+    """
+    if "benchmark" in (config.getoption("markexpr") or ""):
+        return
+    keep = [item for item in items if item.get_closest_marker("benchmark") is None]
+    if len(keep) < len(items):
+        config.hook.pytest_deselected(items=[item for item in items if item.get_closest_marker("benchmark")])
+        items[:] = keep
+
+
 @pytest.fixture(scope="session")
 def design():
     """The built-in paper design."""

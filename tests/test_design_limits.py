@@ -295,6 +295,7 @@ def test_a_shaper_convolution_beyond_its_bound_is_one_line(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_simulate_at_the_longest_run_completes_within_the_budget(tmp_path):
     # MAX_SIMULATION_STEPS control periods of the shipped design (100 s at 1 kHz).
     longest = MAX_SIMULATION_STEPS * 0.001

@@ -51,7 +51,8 @@ def _example_with(num0: str) -> str:
     return text.replace(old, f'num = ["{escaped}"]', 1)
 
 
-@pytest.mark.parametrize("payload", [PWN, "(lambda: 1)()"], ids=["import-os-system", "lambda-call"])
+@pytest.mark.parametrize("payload", [PWN, pytest.param("(lambda: 1)()", marks=pytest.mark.slow)],
+                         ids=["import-os-system", "lambda-call"])
 def test_payload_through_the_cli_runs_nothing(tmp_path, payload):
     design = tmp_path / "hostile.toml"
     design.write_text(_example_with(payload))

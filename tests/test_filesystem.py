@@ -266,7 +266,9 @@ def test_build_gives_the_umask_modes(tmp_path, capsys, umask, dir_mode, file_mod
         assert stat.S_IMODE(p.stat().st_mode) == want, (p, oct(p.stat().st_mode))
 
 
-@pytest.mark.parametrize("umask, file_mode", [pytest.param(0o022, 0o644, marks=pytest.mark.slow), (0o027, 0o640)])
+# The QFT plots take 6 s: both umasks in the full run; the fast lane checks the umask on build and report files.
+@pytest.mark.slow
+@pytest.mark.parametrize("umask, file_mode", [(0o022, 0o644), (0o027, 0o640)])
 def test_plots_get_the_umask_modes(tmp_path, capsys, umask, file_mode):
     old = os.umask(umask)
     try:

@@ -17,6 +17,8 @@ from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
 
 
+# The fast lane keeps float32; float64 is proved in full beside the Cortex-M7 run (tests/targets).
+@pytest.mark.parametrize("target", ["float32", pytest.param("float64", marks=pytest.mark.slow)], indirect=True)
 def test_closed_loop_equivalence_every_scenario(design, built, target):
     """60 s per run at 1 kHz: step, square, operator; shaped and unshaped; counter wrap; shaper toggled."""
     _, _, gen = built[target]

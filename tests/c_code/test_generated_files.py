@@ -99,6 +99,7 @@ def test_output_is_reproducible_and_has_provenance(design, target):
     assert set(manifest["files"]) == set(a) - {"manifest.json"}
 
 
+@pytest.mark.slow   # two builds in fresh processes; the fast lane's `codegen check` test compares with committed bytes
 def test_generation_in_a_fresh_process_gives_the_same_bytes(tmp_path, design, target):
     one, two = tmp_path / "one", tmp_path / "two"
     for out in (one, two):

@@ -13,6 +13,10 @@ from codegen.verify.cmodule import load_generated
 from .designs import VARIANTS, variant
 
 FIXED = ("q31", "q15")
+# (target, variant) of the per-variant tests: the fast lane runs each variant once, the targets taken in turn;
+# the full run (slow included) runs all six.
+VARIANT_CASES = [(t, v) if (i + j) % 2 == 0 else pytest.param(t, v, marks=pytest.mark.slow)
+                 for i, t in enumerate(FIXED) for j, v in enumerate(("wide", "plain", "cplx"))]
 _MODULES: dict = {}
 
 

@@ -113,8 +113,9 @@ def _compile(cc, folder, files, extra=()):
     return subprocess.run([cc, *WARNINGS, *extra, "-O2", "-c", *c_files], cwd=folder, capture_output=True, text=True)
 
 
-@pytest.mark.parametrize("cc", ["gcc", "clang"])
-@pytest.mark.parametrize("target", FIXED)
+@pytest.mark.parametrize("target,cc", [("q31", "gcc"), ("q15", "clang"),     # fast lane: each target, each compiler
+                                       pytest.param("q31", "clang", marks=pytest.mark.slow),
+                                       pytest.param("q15", "gcc", marks=pytest.mark.slow)])
 def test_compiles_without_a_warning(design, variants, target, cc, tmp_path):
     if shutil.which(cc) is None:
         pytest.skip(f"{cc} not installed")

@@ -22,7 +22,7 @@ from codegen.verify.cmodule import load_generated
 from codegen.verify.equivalence import compare_runs, equivalence_runs, run_equivalence
 from firmware_sim.harness import simulate
 
-from .conftest import FIXED, compile_fixed
+from .conftest import FIXED, VARIANT_CASES, compile_fixed
 from .states import c_state, ref_state
 
 DURATION_S = float(os.environ.get("CODEGEN_EQUIVALENCE_S", "20"))
@@ -43,8 +43,7 @@ def test_closed_loop_identical_and_states_equal(design, target):
     assert total == len(equivalence_runs(design, DURATION_S)) * round(DURATION_S / design.sampling.control_period_s)
 
 
-@pytest.mark.parametrize("variant_name", ["wide", "plain", "cplx"])
-@pytest.mark.parametrize("target", FIXED)
+@pytest.mark.parametrize("target,variant_name", VARIANT_CASES)
 def test_variants_closed_loop_identical(variants, target, variant_name):
     d = variants[variant_name]
     gen, ft = compile_fixed(d, target)

@@ -23,7 +23,7 @@ from codegen.fixed.tables import fixed_tables
 from codegen.verify.equivalence import equivalence_runs
 from firmware_sim.harness import simulate
 
-from .conftest import FIXED
+from .conftest import FIXED, VARIANT_CASES
 from .tracing import OPS, Recorder, build_driver, compiler, replay, run_driver
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
@@ -73,6 +73,7 @@ def drivers(design, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow   # closed-loop runs; the fast lane keeps the stress traces and the negative controls
 @pytest.mark.parametrize("target", FIXED)
 def test_closed_loop_traces_clean_and_identical(design, drivers, target):
     ft = fixed_tables(design, target)
@@ -97,8 +98,7 @@ def test_stress_traces_clean_and_identical(design, drivers, target):
         assert any(s & 0x20 for _, _, s in ref), "the stress trace must reach a saturating node"
 
 
-@pytest.mark.parametrize("variant_name", ["wide", "plain", "cplx"])
-@pytest.mark.parametrize("target", FIXED)
+@pytest.mark.parametrize("target,variant_name", VARIANT_CASES)
 def test_variant_stress_traces_clean(variants, target, variant_name, tmp_path):
     d = variants[variant_name]
     ft = fixed_tables(d, target)

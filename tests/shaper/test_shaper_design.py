@@ -127,7 +127,7 @@ def _coarse_grid_designs(text: str) -> dict[str, str]:
     return {"coarse-period": coarse, "fast-mode": sub(explicit, 'grid_method = "exact"', nearest)}
 
 
-@pytest.mark.parametrize("case", ["coarse-period", pytest.param("fast-mode", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) for c in ("coarse-period", "fast-mode")])
 def test_design_text_and_json_mark_an_unrealizable_exact_grid(builtin_toml, tmp_path, capsys, case):
     # The grid_method refusal advises 'nearest'/'linear'; the comparison table of every method used to
     # raise GridError from the exact method after that advice was taken.

@@ -26,17 +26,24 @@ DURATION_S = 10.0   # per closed-loop run; `codegen verify --on qemu` uses 60 s
 
 @pytest.fixture(scope="module")
 def traces(design):
+    """``traces(target)``: the recorded closed-loop trace and the reference's outputs, recorded on first use
+    (each costs seconds, and the fast lane uses two of the four)."""
     out = {}
-    for t in ALL:
-        trace = record_trace(design, t, DURATION_S)
-        out[t] = (trace, replay_reference(design, trace))
-    return out
+
+    def get(target):
+        if target not in out:
+            trace = record_trace(design, target, DURATION_S)
+            out[target] = (trace, replay_reference(design, trace))
+        return out[target]
+    return get
 
 
-@pytest.mark.parametrize("target", ALL)
-@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])   # fast lane: -O2 per target
+# The fast lane: float32 on the FPU parts and q15 on the FPU-less ones, at -O2; the full run: every target at both.
+@pytest.mark.parametrize("target", ["float32", *(pytest.param(t, marks=pytest.mark.slow) for t in ("float64", "q31")),
+                                    "q15"])
+@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])
 def test_emulated_target_is_bit_identical(design, traces, tmp_path, target, opt):
-    trace, expected = traces[target]
+    trace, expected = traces(target)
     assert trace.steps == 10 * int(DURATION_S * 1000)
     for machine in TARGET_MACHINES[target]:
         run = run_on_target(design, target, machine, opt, trace, expected, tmp_path / machine)
@@ -46,7 +53,7 @@ def test_emulated_target_is_bit_identical(design, traces, tmp_path, target, opt)
 
 
 def test_negative_control_contraction_on_the_m4f_differs(design, traces, tmp_path):
-    trace, expected = traces["float32"]
+    trace, expected = traces("float32")
     run = run_on_target(design, "float32", "m4f", "-O2", trace, expected, tmp_path / "fused",
                         extra_cflags=("-ffp-contract=fast",))
     assert run.mismatches_vs_reference > 0, "a contracted build must be caught"
@@ -56,7 +63,7 @@ def test_negative_control_contraction_on_the_m4f_differs(design, traces, tmp_pat
 
 
 @pytest.mark.parametrize("target", ALL)
-@pytest.mark.parametrize("opt", ["-O2", "-Os"])
+@pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])
 def test_release_objects_hold_no_fused_multiply_add(design, tmp_path, target, opt):
     machine = TARGET_MACHINES[target][0]
     image, _, controller, _ = build_target_image(design, target, machine, opt, tmp_path)
@@ -64,9 +71,10 @@ def test_release_objects_hold_no_fused_multiply_add(design, tmp_path, target, op
         assert targets.fma_instructions(image.object_for(src)) == [], src
 
 
-@pytest.mark.parametrize("target,machine", [("float32", "m4f"), pytest.param("q31", "m3", marks=pytest.mark.slow)])
+@pytest.mark.slow   # instruction counts on every part are in the fast lane (test_instructions.py)
+@pytest.mark.parametrize("target,machine", [("float32", "m4f"), ("q31", "m3")])
 def test_figures_and_the_dense_baseline(design, traces, tmp_path, target, machine):
-    trace, _ = traces[target]
+    trace, _ = traces(target)
     mt = measurement_trace(trace, steps=3000)
     gen = measure_figures(design, target, machine, "-O2", mt, tmp_path / "gen")
     dense = measure_figures(design, target, machine, "-O2", mt, tmp_path / "dense", variant="dense")
