@@ -17,18 +17,21 @@ from firmware_sim.harness import simulate
 from firmware_sim.scenarios import make_scenario
 
 
-# The fast lane keeps float32; float64 is proved in full beside the Cortex-M7 run (tests/targets).
-@pytest.mark.parametrize("target", ["float32", pytest.param("float64", marks=pytest.mark.slow)], indirect=True)
-def test_closed_loop_equivalence_every_scenario(design, built, target):
-    """60 s per run at 1 kHz: step, square, operator; shaped and unshaped; counter wrap; shaper toggled."""
+# The full run: every float target for 60 s per run; the fast lane: float32 for 20 s per run (the length of
+# the fixed-point targets' closed-loop test), every scenario still.
+@pytest.mark.parametrize("target,duration_s", [("float32", 20.0), pytest.param("float32", 60.0, marks=pytest.mark.slow),
+                                               pytest.param("float64", 60.0, marks=pytest.mark.slow)],
+                         indirect=["target"])
+def test_closed_loop_equivalence_every_scenario(design, built, target, duration_s):
+    """``duration_s`` per run at 1 kHz: step, square, operator; shaped and unshaped; counter wrap; shaper toggled."""
     _, _, gen = built[target]
     results = run_equivalence(design, lambda: make_controller(design, target=target), lambda: CController(gen),
-                              target, duration_s=60.0)
+                              target, duration_s=duration_s)
     names = [r.name for r in results]
     assert len(results) == 10, names
     assert any("wrap" in n for n in names) and any("toggled" in n for n in names)
     for r in results:
-        assert r.steps == 60000
+        assert r.steps == round(duration_s / design.sampling.control_period_s)
         assert r.identical, r
 
 

@@ -56,6 +56,7 @@ def test_measured_peaks_never_exceed_the_guaranteed_bounds(study, design, target
         assert 0 < peaks[n.name] <= n.bound.total, n.name
 
 
+@pytest.mark.slow   # needs the study too
 def test_error_feedback_is_what_lets_q15_settle(design, study):
     """The design decision in numbers: the same q15 design without error feedback (sections rounded half up)
     stalls in the dead band of its slow poles, and the payload ends up far from where float64 puts it."""

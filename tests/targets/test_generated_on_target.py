@@ -38,9 +38,9 @@ def traces(design):
     return get
 
 
-# The fast lane: float32 on the FPU parts and q15 on the FPU-less ones, at -O2; the full run: every target at both.
-@pytest.mark.parametrize("target", ["float32", *(pytest.param(t, marks=pytest.mark.slow) for t in ("float64", "q31")),
-                                    "q15"])
+# The fast lane: float32 at -O2 (the fixed-point arithmetic on the parts is in test_equivalence.py's fast
+# lane); the full run: every target at both levels.
+@pytest.mark.parametrize("target", ["float32", *(pytest.param(t, marks=pytest.mark.slow) for t in ALL[1:])])
 @pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])
 def test_emulated_target_is_bit_identical(design, traces, tmp_path, target, opt):
     trace, expected = traces(target)
@@ -62,7 +62,8 @@ def test_negative_control_contraction_on_the_m4f_differs(design, traces, tmp_pat
     assert sum(len(targets.fma_instructions(image.object_for(src))) for src in controller) > 0
 
 
-@pytest.mark.parametrize("target", ALL)
+@pytest.mark.parametrize("target", ["float32", *(pytest.param(t, marks=pytest.mark.slow) for t in ("float64", "q31")),
+                                    "q15"])
 @pytest.mark.parametrize("opt", ["-O2", pytest.param("-Os", marks=pytest.mark.slow)])
 def test_release_objects_hold_no_fused_multiply_add(design, tmp_path, target, opt):
     machine = TARGET_MACHINES[target][0]
