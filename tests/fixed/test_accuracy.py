@@ -23,7 +23,6 @@ def study(design):
             for t in ("q31", "q15")}
 
 
-@pytest.mark.slow   # the study's six closed-loop runs per target
 def test_q31_settling_time_and_peak_force_within_one_percent(study, design):
     runs = study["q31"]["runs"]
     assert len(runs) == len(run_set(design)) == 6
@@ -35,7 +34,6 @@ def test_q31_settling_time_and_peak_force_within_one_percent(study, design):
         assert abs(pk["fixed"] - pk["float64"]) <= 0.01 * pk["float64"], r["run"]
 
 
-@pytest.mark.slow   # the study's six closed-loop runs per target
 def test_q15_cost_is_computed_and_the_loop_settles(study):
     s = study["q15"]["summary"]
     for r in study["q15"]["runs"]:
@@ -47,7 +45,6 @@ def test_q15_cost_is_computed_and_the_loop_settles(study):
     assert s["open_loop_force_snr_db_min"] < q["open_loop_force_snr_db_min"]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("target", ["q31", "q15"])
 def test_measured_peaks_never_exceed_the_guaranteed_bounds(study, design, target):
     ft = fixed_tables(design, target)
@@ -56,7 +53,6 @@ def test_measured_peaks_never_exceed_the_guaranteed_bounds(study, design, target
         assert 0 < peaks[n.name] <= n.bound.total, n.name
 
 
-@pytest.mark.slow   # needs the study too
 def test_error_feedback_is_what_lets_q15_settle(design, study):
     """The design decision in numbers: the same q15 design without error feedback (sections rounded half up)
     stalls in the dead band of its slow poles, and the payload ends up far from where float64 puts it."""
