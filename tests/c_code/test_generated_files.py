@@ -57,7 +57,8 @@ def variants(design, builtin_text):
 
 
 # The fast lane: every variant with gcc and the built-in design with clang; the full run: every pair.
-@pytest.mark.parametrize("variant,cc", [(v, cc) if cc == "gcc" or v == "builtin" else pytest.param(v, cc, marks=pytest.mark.slow)
+@pytest.mark.parametrize("variant,cc", [(v, cc) if cc == "gcc" or v == "builtin"
+                                        else pytest.param(v, cc, marks=pytest.mark.slow)
                                         for cc in ("gcc", "clang")
                                         for v in ("builtin", "sparse-10ms", "counter32", "no-shaper")])
 def test_compiles_without_a_warning(tmp_path, variants, target, cc, variant):

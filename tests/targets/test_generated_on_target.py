@@ -27,7 +27,7 @@ DURATION_S = 10.0   # per closed-loop run; `codegen verify --on qemu` uses 60 s
 @pytest.fixture(scope="module")
 def traces(design):
     """``traces(target)``: the recorded closed-loop trace and the reference's outputs, recorded on first use
-    (each costs seconds, and the fast lane uses two of the four)."""
+    (each costs seconds, and the fast lane uses one of the four)."""
     out = {}
 
     def get(target):
