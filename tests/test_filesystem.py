@@ -145,6 +145,7 @@ def _as_unprivileged() -> tuple[str, ...]:
     return ("setpriv", f"--reuid={NOBODY}", f"--regid={NOBODY}", "--clear-groups")
 
 
+@pytest.mark.slow   # the fast lane has the read-only file system (EROFS) on the same --out path
 def test_build_into_a_read_only_folder(shared_tmp):
     prefix = _as_unprivileged()
     ro = shared_tmp / "ro"
@@ -181,6 +182,7 @@ def test_simulate_with_a_cache_under_a_file(tmp_path):
     assert (tmp_path / "file").read_text() == "keep"
 
 
+@pytest.mark.slow   # the fast lane has the cache under a file (ENOTDIR) on the same path
 def test_simulate_with_a_read_only_cache(shared_tmp):
     prefix = _as_unprivileged()
     cache = shared_tmp / "cache"

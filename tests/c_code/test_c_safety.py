@@ -101,7 +101,8 @@ def _shipped(name: str) -> str:
     return (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_text()
 
 
-@pytest.mark.parametrize("shipped,target", [("pendulum", "float32"), ("pendulum", "q15"), ("qft_example", "float64")])
+@pytest.mark.parametrize("shipped,target", [("pendulum", "float32"), pytest.param("pendulum", "q15", marks=pytest.mark.slow),
+                                            ("qft_example", "float64")])
 def test_hostile_description_stays_inside_its_comment(tmp_path, shipped, target):
     text = _shipped(shipped)
     benign = load_design_text(text.encode(), "d.toml")
