@@ -101,7 +101,8 @@ def _shipped(name: str) -> str:
     return (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_text()
 
 
-@pytest.mark.parametrize("shipped,target", [("pendulum", "float32"), pytest.param("pendulum", "q15", marks=pytest.mark.slow),
+# The fast lane: the fixed-point templates on the pendulum, the float ones on the QFT example.
+@pytest.mark.parametrize("shipped,target", [pytest.param("pendulum", "float32", marks=pytest.mark.slow), ("pendulum", "q15"),
                                             ("qft_example", "float64")])
 def test_hostile_description_stays_inside_its_comment(tmp_path, shipped, target):
     text = _shipped(shipped)
