@@ -307,12 +307,6 @@ class VerifyResult:
                 "runs": [r.to_dict() for r in self.runs]}
 
 
-def _check_loop_design(design: Design, what: str) -> None:
-    if design.plant is None or design.controller is None:
-        raise DesignError(Problem("plant", Problem.MISSING,
-                                  f"a [plant] and a [controller] table ({what} needs a plant)"))
-
-
 def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "host",
            opts: tuple[str, ...] = ("-O2", "-Os"), progress=None) -> VerifyResult:
     """Prove the generated C bit for bit equal to the Python reference, in closed loop.
@@ -340,9 +334,10 @@ def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "
         problems.append(Problem("on", on, "'host' or 'qemu'", argument=True))
     if on == "qemu" and (not opts or any(o not in ("-O2", "-Os") for o in opts)):
         problems.append(Problem("opts", opts, "one or more of '-O2', '-Os'", argument=True))
+    if design.plant is None or design.controller is None:
+        problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (verify needs a plant)"))
     if problems:
         raise DesignError(problems)
-    _check_loop_design(design, "verify")
     if on == "host":
         from codegen.proof.controllers import c_controller_factory, make_controller
         from codegen.proof.equivalence import run_equivalence

@@ -145,6 +145,7 @@ def _as_unprivileged() -> tuple[str, ...]:
     return ("setpriv", f"--reuid={NOBODY}", f"--regid={NOBODY}", "--clear-groups")
 
 
+@pytest.mark.slow   # the fast lane has the read-only file system (EROFS) on the same --out path
 def test_build_into_a_read_only_folder(shared_tmp):
     prefix = _as_unprivileged()
     ro = shared_tmp / "ro"
@@ -181,6 +182,7 @@ def test_simulate_with_a_cache_under_a_file(tmp_path):
     assert (tmp_path / "file").read_text() == "keep"
 
 
+@pytest.mark.slow   # the fast lane has the cache under a file (ENOTDIR) on the same path
 def test_simulate_with_a_read_only_cache(shared_tmp):
     prefix = _as_unprivileged()
     cache = shared_tmp / "cache"
@@ -240,12 +242,10 @@ def test_design_directory_missing_or_too_big(tmp_path, capsys):
 
 
 def test_an_unexpected_os_error_is_still_one_line(capsys, monkeypatch):
-    from codegen.commands import design as design_cmd
-
     def boom(*a, **k):
         raise PermissionError(13, "Permission denied", "/some/where")
 
-    monkeypatch.setattr(design_cmd, "load_design", boom)
+    monkeypatch.setattr("codegen.design.load_design", boom)     # the command imports it when it runs
     status, _, err = _cli(capsys, "design")
     assert status == 2 and _one_line(err) == ("codegen design: /some/where: got EACCES (Permission denied), expected "
                                               "a file-system operation that succeeds")
@@ -269,6 +269,8 @@ def test_build_gives_the_umask_modes(tmp_path, capsys, umask, dir_mode, file_mod
         assert stat.S_IMODE(p.stat().st_mode) == want, (p, oct(p.stat().st_mode))
 
 
+# The QFT plots take 6 s: both umasks in the full run; the fast lane checks the umask on build and report files.
+@pytest.mark.slow
 @pytest.mark.parametrize("umask, file_mode", [(0o022, 0o644), (0o027, 0o640)])
 def test_plots_get_the_umask_modes(tmp_path, capsys, umask, file_mode):
     old = os.umask(umask)
@@ -294,9 +296,7 @@ def test_build_refuses_a_folder_with_a_foreign_file_before_any_work(tmp_path, ca
     target = tmp_path / "pendulum" / "float32"
     (target / "thesis.tex").write_text("my thesis")
     before = _snapshot(tmp_path)
-    from codegen.commands import build
-
-    monkeypatch.setattr(build, "generate", lambda *a: pytest.fail("computed before refusing"))
+    monkeypatch.setattr("codegen.emit.render.generate", lambda *a: pytest.fail("computed before refusing"))
     status, out, err = _cli(capsys, "build", "--target", "float32", "--out", str(tmp_path))
     assert status == 2 and out == ""
     line = _one_line(err)

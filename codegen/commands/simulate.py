@@ -3,18 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 
-from codegen.numeric import TARGET_NAMES
-from codegen.design import load_design
-from codegen.design.physics import MAX_SIMULATION_STEPS
 from codegen.errors import DesignError, Problem
+from codegen.numeric import TARGET_NAMES as TARGETS
 
 HELP = "run the closed loop on the nonlinear plant and print settling time, overshoot, force, acceleration"
 
-TARGETS = TARGET_NAMES
-CONTROLLERS = ("reference", "c")
+CONTROLLERS = ("reference", "c")   # codegen.proof.controllers.KINDS (not imported: --help stays light)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,29 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write a PNG of payload position, reference and force")
 
 
-def _check_args(args, design) -> None:
-    """Option values against the design: the amplitude inside the reference range, the run within the step budget."""
-    problems = []
-    ref = design.limits.reference_range_m
-    reach = max(-ref[0], ref[1])
-    if args.amplitude is not None and not (math.isfinite(args.amplitude) and 0 < args.amplitude <= reach):
-        problems.append(Problem("--amplitude", args.amplitude,
-                                f"a number > 0 and <= {reach:g} (m, inside limits.reference_range_m)"))
-    period = design.sampling.control_period_s
-    longest = MAX_SIMULATION_STEPS * period
-    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= longest):
-        problems.append(Problem("--duration", args.duration,
-                                f"a number > 0 and <= {longest:g} (s: at most {MAX_SIMULATION_STEPS} control periods "
-                                f"of {period:g} s)"))
-    if args.plot is not None and not args.plot.lower().endswith(".png"):
-        problems.append(Problem("--plot", args.plot, "a file name ending in .png"))
-    if design.plant is None or design.controller is None:
-        problems.append(Problem("plant", Problem.MISSING,
-                                "a [plant] and a [controller] table (simulate needs a plant)"))
-    if args.shaper == "on" and design.shaper is None:
-        problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (needed by --shaper on)"))
-    if problems:
-        raise DesignError(problems)
+# simulate()'s arguments as the command line spells them
+OPTION_FIELDS = {"amplitude_m": "--amplitude", "duration_s": "--duration"}
 
 
 def _check_plot_path(path: str) -> None:
@@ -86,31 +61,27 @@ def _check_plot_path(path: str) -> None:
 
 
 def run(args, out) -> int:
-    from codegen.proof.controllers import make_controller
-    from firmware_sim.harness import simulate
-    from firmware_sim.scenarios import make_scenario
+    from codegen import api
 
-    design = load_design(args.design)
-    _check_args(args, design)
+    design = api.load_design(args.design)
     if args.plot is not None:
+        if not args.plot.lower().endswith(".png"):
+            raise DesignError(Problem("--plot", args.plot, "a file name ending in .png"))
         _check_plot_path(args.plot)
-    sim = design.simulation
-    scenario = make_scenario(args.scenario, period_s=design.sampling.control_period_s,
-                             duration_s=args.duration or sim.duration_s, amplitude_m=args.amplitude or sim.amplitude_m,
-                             square_period_s=sim.square_period_s)
-    controller = make_controller(design, kind=args.controller, target=args.target)
-    result = simulate(design, controller, scenario, shaper=args.shaper == "on", variant=args.variant)
+    result = api.simulate(design, args.scenario, shaper=args.shaper == "on", controller=args.controller,
+                          target=args.target, duration_s=args.duration, amplitude_m=args.amplitude,
+                          variant=args.variant)
     summary = result.summary()
     summary["controller"] = args.controller
     summary["target"] = args.target
     if args.plot:
-        result.plot(args.plot,
-                    title=f"{design.name}: {args.scenario}, shaper {args.shaper}, {args.controller} {args.target}")
+        result.plot(args.plot, title=f"{design.name}: {args.scenario}, shaper {args.shaper}, "
+                                     f"{args.controller} {args.target}")
     if args.json:
         out(summary)
     else:
         st = summary["settling_time_s"]
-        print(f"{design.name}: {args.scenario} {scenario.duration_s:g} s, shaper {args.shaper}, "
+        print(f"{design.name}: {args.scenario} {result.scenario.duration_s:g} s, shaper {args.shaper}, "
               f"{args.controller} {args.target}, variant {summary['variant']}")
         print(f"  3 % settling time   {'not settled' if st is None else f'{st:.3f} s'}")
         print(f"  overshoot           {summary['overshoot_pct']:.2f} %")

@@ -56,8 +56,11 @@ def variants(design, builtin_text):
     }
 
 
-@pytest.mark.parametrize("cc", ["gcc", "clang"])
-@pytest.mark.parametrize("variant", ["builtin", "sparse-10ms", "counter32", "no-shaper"])
+# The fast lane: every variant with gcc and the built-in design with clang; the full run: every pair.
+@pytest.mark.parametrize("variant,cc", [(v, cc) if cc == "gcc" or v == "builtin"
+                                        else pytest.param(v, cc, marks=pytest.mark.slow)
+                                        for cc in ("gcc", "clang")
+                                        for v in ("builtin", "sparse-10ms", "counter32", "no-shaper")])
 def test_compiles_without_a_warning(tmp_path, variants, target, cc, variant):
     if shutil.which(cc) is None:
         pytest.skip(f"{cc} is not installed")
@@ -99,6 +102,7 @@ def test_output_is_reproducible_and_has_provenance(design, target):
     assert set(manifest["files"]) == set(a) - {"manifest.json"}
 
 
+@pytest.mark.slow   # two builds in fresh processes; the fast lane's `codegen check` test compares with committed bytes
 def test_generation_in_a_fresh_process_gives_the_same_bytes(tmp_path, design, target):
     one, two = tmp_path / "one", tmp_path / "two"
     for out in (one, two):
