@@ -3,6 +3,10 @@
 >>> from codegen.design import load_design
 >>> d = load_design()            # the paper's pendulum design
 >>> d.controller.num             # G(s) numerator, descending powers of s
+
+A ``[controller]`` or ``[prefilter]`` with ``source = "synthesized"`` is resolved
+here, as the design is loaded (:mod:`codegen.design.synthesized`): every caller
+gets the QFT engine's G and F as ``design.controller`` / ``design.prefilter``.
 """
 
 from __future__ import annotations
@@ -35,8 +39,21 @@ def builtin_design_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def load_design_text(data: bytes, source: str) -> Design:
-    """Parse and validate design-file bytes (TOML)."""
+def load_design_text(data: bytes, source: str, *, resolve: bool = True) -> Design:
+    """Parse and validate design-file bytes (TOML).
+
+    ``resolve=False`` leaves a synthesized G or F unresolved (None, see :attr:`Design.resolved`) for a
+    caller that resolves it itself (:func:`codegen.design.synthesized.resolve_sources`).
+    """
+    design = _parse_text(data, source)
+    if resolve:
+        from codegen.design.synthesized import resolve_sources
+
+        design = resolve_sources(design)
+    return design
+
+
+def _parse_text(data: bytes, source: str) -> Design:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -65,10 +82,11 @@ def _first_line(exc: BaseException) -> str:
     return str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
 
 
-def load_design(path: str | Path | None = None) -> Design:
+def load_design(path: str | Path | None = None, *, resolve: bool = True) -> Design:
     """Load a design file, or the built-in paper design when ``path`` is None.
 
-    ``path`` may also be ``"builtin:<name>"`` for another shipped design.
+    ``path`` may also be ``"builtin:<name>"`` for another shipped design. A synthesized G or F is
+    computed (or read from the cache) unless ``resolve=False`` (see :func:`load_design_text`).
 
     Raises
     ------
@@ -80,10 +98,10 @@ def load_design(path: str | Path | None = None) -> Design:
         if name not in builtin_design_names():
             raise DesignError(Problem("design", path, f"one of builtin:{', builtin:'.join(builtin_design_names())} or a file path"))
         data = (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_bytes()
-        return load_design_text(data, f"<builtin:{name}>")
+        return load_design_text(data, f"<builtin:{name}>", resolve=resolve)
     p = Path(path)
     data = _read_design_file(p)
-    return load_design_text(data, str(p))
+    return load_design_text(data, str(p), resolve=resolve)
 
 
 def _not_regular(path: Path, mode: int) -> DesignError:

@@ -10,7 +10,9 @@ computed or written. Sections owned by a design engine (``[qft]``,
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from codegen.design.fixed_section import FixedPointSpec, parse_fixed_point
 from codegen.design.physics import check_physics
@@ -23,14 +25,18 @@ from codegen.lti import TF
 from codegen.models.pendulum import PARAMETER_UNITS, VARIANTS, PendulumParameters
 from codegen.qft.problem import QftProblem
 
+if TYPE_CHECKING:
+    from codegen.design.synthesized import SynthesisRecord
+
 __all__ = [
     "Design", "PlantSpec", "PayloadSpec", "SamplingSpec", "EncoderSpec", "ActuatorSpec",
-    "SimulationSpec", "LimitsSpec", "parse_design", "NAME_PATTERN",
+    "SimulationSpec", "LimitsSpec", "parse_design", "NAME_PATTERN", "FILTER_SOURCES",
 ]
 
 NAME_PATTERN = r"[a-z][a-z0-9_]{0,30}"
 PLANT_MODELS = ("pendulum2",)
 DISCRETIZATION_METHODS = ("tustin", "zoh", "matched")
+FILTER_SOURCES = ("file", "synthesized")   # [controller] and [prefilter] source: the numbers given, or the QFT engine's
 
 # Ranges of the physical fields (see README "Design-file limits"). They keep the linear
 # algebra of the pendulum model well conditioned (the mass matrix mixes kg, kg m and
@@ -236,6 +242,13 @@ class Design:
         ``[shaper]`` table.
     fixed_point : FixedPointSpec or None
         Settings of the q31/q15 targets (:mod:`codegen.design.fixed_section`); defaults when the table is absent.
+    controller_source, prefilter_source : str
+        Where G and F came from: ``"file"`` (the numbers of ``[controller]`` / ``[prefilter]``, or F = 1 for an
+        absent ``[prefilter]``) or ``"synthesized"`` (the QFT engine's, :mod:`codegen.design.synthesized`).
+    synthesis : SynthesisRecord or None
+        The QFT synthesis result behind a synthesized G or F (:class:`codegen.design.synthesized.SynthesisRecord`);
+        None when both come from the file. While it is None for a synthesized source (``load_design(...,
+        resolve=False)``), that filter is None too: :func:`codegen.design.synthesized.resolve_sources` fills both.
     """
 
     name: str
@@ -253,7 +266,15 @@ class Design:
     qft: QftProblem | None = None
     shaper: ShaperSpec | None = None
     fixed_point: FixedPointSpec | None = None
+    controller_source: str = "file"
+    prefilter_source: str = "file"
+    synthesis: "SynthesisRecord | None" = None
     document: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def resolved(self) -> bool:
+        """Whether every synthesized filter has its numbers (see :func:`codegen.design.synthesized.resolve_sources`)."""
+        return self.synthesis is not None or "synthesized" not in (self.controller_source, self.prefilter_source)
 
 
 # --------------------------------------------------------------------- parsers
@@ -378,6 +399,48 @@ def _parse_simulation(r: Reader | None, counter_bits: int | None) -> SimulationS
     return SimulationSpec(duration, amplitude, period, sub, start)
 
 
+_TF_KEYS = ("num", "den", "gain", "zeros", "poles")
+
+
+def _read_source(r: Reader | None) -> str | None:
+    """``source`` of a ``[controller]`` / ``[prefilter]`` table: ``"file"`` (default) or ``"synthesized"``.
+
+    A synthesized filter's numbers come from the QFT engine, so the table must not also give them: one
+    line for the table when it does (its number keys are marked read, not reported again as unknown).
+    None when ``source`` is bad (already reported).
+    """
+    if r is None:
+        return "file"
+    source = r.string("source", default="file", choices=FILTER_SOURCES)
+    if source == "synthesized":
+        given = sorted(k for k in _TF_KEYS if r.has(k))
+        if given:
+            r.problem(None, sorted(r.keys()),
+                      'either source = "synthesized" (the QFT engine computes the numbers) or the transfer '
+                      'function\'s numbers (num and den, or gain, zeros and poles), not both')
+            for k in given:
+                r.raw(k, default=None)
+    return source
+
+
+def _check_synthesis_settings(document: Mapping, ctrl_r: Reader | None, controller_source: str | None,
+                              pre_r: Reader | None, prefilter_source: str | None) -> None:
+    """A synthesized G needs the QFT problem and its synthesis settings; a synthesized F the tracking spec."""
+    qft = document.get("qft")
+    qft = qft if isinstance(qft, Mapping) else None
+    if controller_source == "synthesized" and ctrl_r is not None and (
+            qft is None or not isinstance(qft.get("synthesis"), Mapping)):
+        ctrl_r.problem("source", "synthesized",
+                       "'file', or a design with a [qft] table and its [qft.synthesis] table (the QFT problem and "
+                       "the structure of G to synthesize)")
+    if prefilter_source == "synthesized" and pre_r is not None:
+        specs = qft.get("specs") if qft is not None else None
+        if qft is None or not isinstance(specs, Mapping) or not isinstance(specs.get("tracking"), Mapping):
+            pre_r.problem("source", "synthesized",
+                          "'file', or a design with a [qft] table and its [qft.specs.tracking] table (the prefilter "
+                          "is designed to meet the tracking spec)")
+
+
 def parse_design(document: dict, *, source: str, data: bytes) -> Design:
     """Validate a parsed TOML document and build the :class:`Design`.
 
@@ -416,9 +479,16 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
 
     # A pendulum design needs its controller; a QFT-only file may leave it to synthesis.
     ctrl_r = root.section("controller", required=plant_r is not None)
-    controller = read_tf(ctrl_r)
+    controller_source = _read_source(ctrl_r)
+    controller = read_tf(ctrl_r) if controller_source == "file" else None
     pre_r = root.section("prefilter", required=False)
-    prefilter = read_tf(pre_r) if pre_r is not None else (TF.gain(1.0) if controller is not None else None)
+    prefilter_source = _read_source(pre_r)
+    if prefilter_source != "file":
+        prefilter = None
+    elif pre_r is not None:
+        prefilter = read_tf(pre_r)
+    else:
+        prefilter = TF.gain(1.0) if controller is not None or controller_source == "synthesized" else None
 
     sampling_r = root.section("sampling", required=plant_r is not None)
     sampling_read = _parse_sampling(sampling_r)
@@ -445,6 +515,7 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
 
     if plant_r is None and qft_r is None:
         root.problems.append(Problem("plant", Problem.MISSING, "a [plant] table, or a [qft] table for a QFT-only design"))
+    _check_synthesis_settings(document, ctrl_r, controller_source, pre_r, prefilter_source)
     root.finish()
     # Fields against each other, each only when it parsed (a bad field is already reported);
     # a QFT-only design has no hardware, so its default sampling, sensor and limits are not checked.
@@ -461,5 +532,6 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
         name=name, description=description or "", source=source, sha256=hashlib.sha256(data).hexdigest(),
         plant=plant, controller=controller, prefilter=prefilter, sampling=sampling, encoder=encoder,
         actuator=actuator, limits=limits, simulation=simulation, qft=qft, shaper=shaper,
-        fixed_point=fixed_point, document=document,
+        fixed_point=fixed_point, controller_source=controller_source or "file",
+        prefilter_source=prefilter_source or "file", document=document,
     )

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from pathlib import PurePosixPath
 
-__all__ = ["comment_text", "source_label", "COMMENT_TEXT_LIMIT", "TRUNCATED"]
+__all__ = ["comment_text", "source_label", "source_context", "COMMENT_TEXT_LIMIT", "TRUNCATED"]
 
 COMMENT_TEXT_LIMIT = 200
 """Most characters :func:`comment_text` returns (the escaped text, including :data:`TRUNCATED`)."""
@@ -104,3 +104,12 @@ def source_label(source: str) -> str:
     if source.startswith("<builtin:"):
         return source
     return PurePosixPath(source).name or source
+
+
+def source_context(design) -> dict:
+    """``{"source_lines": [...]}``: the header's provenance of a synthesized G or F, escaped; ``{}`` when both
+    come from the design file (so the context, and the files, of such a design are what they always were)."""
+    from codegen.design.synthesized import provenance_lines
+
+    lines = provenance_lines(design)
+    return {"source_lines": [comment_text(line) for line in lines]} if lines else {}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from codegen.version import __version__
 from codegen.design import Design
-from codegen.emit.ctext import comment_text, source_label
+from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_double, c_int
 from codegen.tables.fixed import FixedTables
@@ -167,6 +167,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
     feedback = "with first-order error feedback (the residue r carries)" if ft.spec.error_feedback \
         else "rounded half up (no error feedback)"
     ctx = {
+        **source_context(design),
         "family": "fixed", "prefix": prefix, "sfx": sfx, "target": sfx, "dtype": d, "acc_type": t.acc_t,
         "word_bits": t.word_bits, "acc_bits": t.acc_bits,
         "macro": macro, "guard": f"{macro}_H",

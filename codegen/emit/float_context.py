@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from codegen.version import __version__
 from codegen.design import Design
-from codegen.emit.ctext import comment_text, source_label
+from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
 from codegen.emit.literals import c_real
 from codegen.tables import ControllerTables
@@ -106,6 +106,7 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
     files = {"h": f"{prefix}_{sfx}.h", "c": f"{prefix}_{sfx}.c"}
     c_files = [files["c"], "cg_encoder.c", spec["runtime"]]
     return {
+        **source_context(design),
         "prefix": prefix, "sfx": sfx, "ctype": ctype, "target": target, "ieee": spec["ieee"],
         "macro": f"{prefix}_{sfx}".upper(), "guard": f"{prefix}_{sfx}_H".upper(),
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,

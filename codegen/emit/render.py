@@ -106,7 +106,14 @@ def api_section(header: str) -> str:
 
 
 def generate(design: Design, target: str, tables: ControllerTables | None = None) -> dict[str, bytes]:
-    """All files of ``DIR/<design>/<target>/`` as {name: bytes}."""
+    """All files of ``DIR/<design>/<target>/`` as {name: bytes}.
+
+    A design with a synthesized G or F also gets ``synthesized.json``, the synthesis record
+    (:class:`codegen.design.synthesized.SynthesisRecord`), and says so in the header's provenance block.
+    """
+    if not design.resolved:
+        raise BuildError("design: got a design with an unresolved synthesized controller or prefilter, expected one "
+                         "resolved by codegen.design.synthesized.resolve_sources (load_design does it)")
     ctx = render_context(design, target, tables)
     env = _env()
     family = ctx.get("family", "float")
@@ -120,6 +127,11 @@ def generate(design: Design, target: str, tables: ControllerTables | None = None
     for name in ctx["runtime_files"]:
         files[name] = (runtime / name).read_text()
     out = {name: text.encode() for name, text in files.items()}
+    if design.synthesis is not None:
+        # the QFT engine's G and F this C was built from: `codegen check` takes the committed one as the result
+        from codegen.design.synthesized import RECORD_FILE
+
+        out[RECORD_FILE] = design.synthesis.to_bytes()
     manifest = {
         "generator": "codegen", "generator_version": ctx["generator_version"], "target": target,
         "design": {"name": design.name, "source": source_label(design.source), "sha256": design.sha256},
@@ -127,5 +139,7 @@ def generate(design: Design, target: str, tables: ControllerTables | None = None
         "sizes": {"state_bytes": ctx["state_bytes"], "const_table_bytes": ctx["const_table_bytes"]},
         "context": ctx,
     }
+    if design.synthesis is not None:
+        manifest["design"]["sources"] = {"controller": design.controller_source, "prefilter": design.prefilter_source}
     out["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return out

@@ -1,0 +1,350 @@
+"""``source = "synthesized"``: G and F of a design computed by the QFT engine, once per design hash.
+
+A ``[controller]`` (or ``[prefilter]``) table with ``source = "synthesized"``
+gives no numbers: :func:`resolve_sources` runs the QFT loop shaping of the
+design's ``[qft]`` problem (:func:`codegen.qft.synthesis.synthesize`, seeded
+by ``[qft.synthesis].seed``) or its prefilter design
+(:func:`codegen.qft.prefilter.design_prefilter`, seeded by
+``[qft.prefilter].seed``) and puts the result on the :class:`Design` as
+``controller`` / ``prefilter``, so that every command uses it without knowing
+where it came from. :func:`codegen.design.load_design` calls it.
+
+The result is a :class:`SynthesisRecord`: the two filters, the settings they
+were computed with, the design's SHA-256 and the generator version. It is
+kept as JSON (:meth:`SynthesisRecord.to_bytes`, :func:`parse_record`) under
+the key :func:`record_key` (SHA-256 of the design file's hash and the
+generator version) in the user's cache (:mod:`codegen.design.synthesis_cache`),
+so the second command on the same design does not synthesize again; ``codegen
+build`` writes it beside the generated C (``synthesized.json``) and ``codegen
+check`` takes the committed one as the result, so that the check is
+deterministic whatever the machine's floating point.
+
+What a synthesized pair must satisfy before it is used (one problem line each,
+on ``controller.source`` / ``prefilter.source``):
+
+* every QFT spec but tracking, and robust stability, on the dense check for a
+  synthesized G; the tracking spec for a synthesized F;
+* every physical check a G or F from the file passes
+  (:func:`codegen.design.physics.check_physics`: stable filters, a loop that
+  stabilizes the linearized pendulum over its payload range and every plant of
+  the QFT template, poles the sampling can represent).
+
+A record read back (cache or committed) is untrusted input: it is parsed
+strictly (exact keys and types, finite numbers, the degrees the structure
+gives, at most :data:`codegen.design.synthesis_cache.MAX_ENTRY_BYTES`) and
+must match the design's key, hash, generator version and settings, else it is
+ignored and the synthesis runs again; the physical checks run on it either way.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, replace
+from typing import Any
+
+from codegen.design import synthesis_cache
+from codegen.design.physics import check_physics
+from codegen.design.schema import Design
+from codegen.design.tfspec import MAX_ORDER
+from codegen.errors import DesignError, Problem
+from codegen.lti import TF
+from codegen.version import __version__
+
+__all__ = ["SynthesisRecord", "resolve_sources", "record_key", "parse_record", "expected_settings",
+           "provenance_lines", "RECORD_FORMAT", "RECORD_FILE"]
+
+RECORD_FORMAT = "codegen-synthesis-1"
+RECORD_FILE = "synthesized.json"
+"""Name of the record in a generated target folder."""
+
+_RECORD_KEYS = {"format", "key", "design_sha256", "generator_version", "settings", "controller", "prefilter"}
+
+
+@dataclass(frozen=True)
+class SynthesisRecord:
+    """The QFT engine's G and F for one design, as cached and committed.
+
+    Attributes
+    ----------
+    key : str
+        :func:`record_key` of the design (hex SHA-256).
+    design_sha256 : str
+        SHA-256 of the design file's bytes.
+    generator_version : str
+        The codegen version that synthesized it.
+    settings : dict
+        The ``[qft.synthesis]`` and ``[qft.prefilter]`` options used (:func:`expected_settings`), JSON values.
+    controller, prefilter : TF or None
+        The synthesized G(s) and F(s); None for the one that comes from the design file.
+    """
+
+    key: str
+    design_sha256: str
+    generator_version: str
+    settings: dict
+    controller: TF | None
+    prefilter: TF | None
+
+    def to_dict(self) -> dict:
+        return {"format": RECORD_FORMAT, "key": self.key, "design_sha256": self.design_sha256,
+                "generator_version": self.generator_version, "settings": self.settings,
+                "controller": None if self.controller is None else self.controller.to_dict(),
+                "prefilter": None if self.prefilter is None else self.prefilter.to_dict()}
+
+    def to_bytes(self) -> bytes:
+        """Canonical JSON (sorted keys, shortest round-trip floats, ``\\n`` line ends): the same record, the same bytes."""
+        return (json.dumps(self.to_dict(), indent=2, sort_keys=True, allow_nan=False) + "\n").encode()
+
+
+def record_key(design: Design) -> str:
+    """SHA-256 (hex) of the design file's SHA-256 and the generator version: the cache key."""
+    return hashlib.sha256(f"{RECORD_FORMAT}\0{design.sha256}\0{__version__}".encode()).hexdigest()
+
+
+def _json(value):
+    """Tuples as lists, complex fixed roots as they are written: the settings as JSON reads them back."""
+    return json.loads(json.dumps(value, allow_nan=False))
+
+
+def expected_settings(design: Design) -> dict:
+    """The options the synthesized filters of ``design`` are computed with (JSON values)."""
+    problem = design.qft
+    out: dict = {}
+    if design.controller_source == "synthesized":
+        o = problem.synthesis
+        out["controller"] = {"method": "qft loop shaping", "structure": o.structure.to_dict(),
+                             "root_range_rad_s": None if o.root_range_rad_s is None else list(o.root_range_rad_s),
+                             "margin_db": o.margin_db, "max_rounds": o.max_rounds, "seed": o.seed}
+    if design.prefilter_source == "synthesized":
+        o = problem.prefilter
+        out["prefilter"] = {"method": "qft prefilter design", "structure": o.structure.to_dict(),
+                            "root_range_rad_s": None if o.root_range_rad_s is None else list(o.root_range_rad_s),
+                            "seed": o.seed}
+    return _json(out)
+
+
+# ------------------------------------------------------------------ parsing a record
+class _Bad(ValueError):
+    pass
+
+
+def _no_duplicates(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _Bad(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
+def _refuse_constant(name):
+    raise _Bad(f"non-finite number {name}")
+
+
+def _degrees(structure) -> tuple[int, int]:
+    """(degree of num, degree of den) of a filter of ``structure`` (a free complex pair or fixed pair counts 2)."""
+    def count(items) -> int:
+        n = 0
+        for item in items:
+            if item == "complex":
+                n += 2
+            elif item == "real":
+                n += 1
+            else:
+                n += 2 if complex(item).imag != 0 else 1
+        return n
+
+    return count(structure.zeros), count(structure.poles) + (1 if structure.integrator else 0)
+
+
+def _coefficients(value, what: str, degree: int) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != degree + 1 or len(value) > MAX_ORDER + 1:
+        raise _Bad(f"{what}: not a list of {degree + 1} coefficients")
+    if not all(isinstance(v, float) for v in value):   # written as floats; an int or bool is not ours
+        raise _Bad(f"{what}: not floats")
+    if value[0] == 0.0:
+        raise _Bad(f"{what}: zero leading coefficient")
+    return tuple(value)
+
+
+def _filter(value, structure, what: str) -> TF:
+    if not isinstance(value, dict) or set(value) != {"num", "den"}:
+        raise _Bad(f"{what}: not {{num, den}}")
+    nz, npoles = _degrees(structure)
+    return TF(_coefficients(value["num"], f"{what}.num", nz), _coefficients(value["den"], f"{what}.den", npoles))
+
+
+def parse_record(data: bytes, design: Design) -> SynthesisRecord | None:
+    """The record in ``data`` if it is well formed and belongs to ``design`` (key, hash, version, settings); else None.
+
+    Never raises on bad bytes: a corrupt, truncated, foreign or stale record is simply not used.
+    """
+    if not isinstance(data, bytes) or len(data) > synthesis_cache.MAX_ENTRY_BYTES:
+        return None
+    try:
+        doc = json.loads(data.decode("utf-8"), object_pairs_hook=_no_duplicates, parse_constant=_refuse_constant)
+        if not isinstance(doc, dict) or set(doc) != _RECORD_KEYS or doc["format"] != RECORD_FORMAT:
+            return None
+        if (doc["key"] != record_key(design) or doc["design_sha256"] != design.sha256
+                or doc["generator_version"] != __version__):
+            return None
+        settings = expected_settings(design)
+        if doc["settings"] != settings:
+            return None
+        controller = prefilter = None
+        if design.controller_source == "synthesized":
+            controller = _filter(doc["controller"], design.qft.synthesis.structure, "controller")
+        elif doc["controller"] is not None:
+            return None
+        if design.prefilter_source == "synthesized":
+            prefilter = _filter(doc["prefilter"], design.qft.prefilter.structure, "prefilter")
+        elif doc["prefilter"] is not None:
+            return None
+    except (_Bad, ValueError, TypeError, RecursionError, UnicodeDecodeError, OverflowError):
+        return None
+    return SynthesisRecord(doc["key"], doc["design_sha256"], doc["generator_version"], settings, controller,
+                           prefilter)
+
+
+# ------------------------------------------------------------------------ synthesis
+def _fmt_tf(tf: TF) -> str:
+    return "{num: [" + ", ".join(f"{v:.6g}" for v in tf.num) + "], den: [" + ", ".join(f"{v:.6g}" for v in tf.den) + "]}"
+
+
+def _synthesize(design: Design) -> SynthesisRecord:
+    """Run the QFT engine for the design's synthesized filters; DesignError when the result does not meet its specs."""
+    from codegen.qft import synthesis as qsyn
+    from codegen.qft.check import check_design, dense_frequencies
+    from codegen.qft.prefilter import design_prefilter
+
+    problem = design.qft
+    G, F = design.controller, design.prefilter
+    chk = None
+    if design.controller_source == "synthesized":
+        try:
+            syn = qsyn.synthesize(problem, design_prefilter_too=design.prefilter_source == "synthesized")
+        except qsyn.SynthesisError as exc:
+            raise DesignError(Problem("controller.source", "synthesized",
+                                      f"a [qft.synthesis] structure the QFT loop shaping can stabilize ({exc})")) from None
+        G = syn.G
+        if design.prefilter_source == "synthesized":
+            F, chk = syn.F, syn.check
+    elif design.prefilter_source == "synthesized":
+        F = design_prefilter(problem, G, samples=problem.check_grid(), frequencies=dense_frequencies(problem)).F
+    if chk is None:
+        chk = check_design(problem, G, F)
+    problems = []
+    if design.controller_source == "synthesized":
+        failing = [f"{name} margin {c.margin_db:+.3g} dB at {c.frequency_rad_s:.4g} rad/s"
+                   for name, c in chk.specs.items() if name != "tracking" and not c.meets]
+        if not chk.stability.stable:
+            failing.append(f"{chk.stability.n_unstable} of {chk.stability.n_plants} plants unstable")
+        if failing:
+            problems.append(Problem("controller.source", "synthesized",
+                                    f"a [qft] problem whose synthesized G = {_fmt_tf(G)} meets every spec on the "
+                                    f"dense check (fails: {'; '.join(failing)}): relax [qft.specs], enrich "
+                                    f"[qft.synthesis], or give G in the file"))
+    if design.prefilter_source == "synthesized" and "tracking" in chk.specs and not chk.specs["tracking"].meets:
+        c = chk.specs["tracking"]
+        problems.append(Problem("prefilter.source", "synthesized",
+                                f"a [qft] problem whose synthesized F = {_fmt_tf(F)} meets the tracking spec on the "
+                                f"dense check (margin {c.margin_db:+.3g} dB at {c.frequency_rad_s:.4g} rad/s): "
+                                f"relax [qft.specs.tracking], enrich [qft.prefilter], or give F in the file"))
+    if problems:
+        raise DesignError(problems)
+    return SynthesisRecord(record_key(design), design.sha256, __version__, expected_settings(design),
+                           G if design.controller_source == "synthesized" else None,
+                           F if design.prefilter_source == "synthesized" else None)
+
+
+def _check_resolved(design: Design) -> None:
+    """The physical checks of a file's G and F, on the synthesized ones (problems on ``<filter>.source``)."""
+    synthesized = {name: tf for name, source, tf in (("controller", design.controller_source, design.controller),
+                                                      ("prefilter", design.prefilter_source, design.prefilter))
+                   if source == "synthesized"}
+    document: dict[str, Any] = dict(design.document)
+    for name, tf in synthesized.items():
+        document[name] = tf.to_dict()        # the num/den form: problems name <filter>.den, .num or <filter>
+    problems: list[Problem] = []
+
+    def report(path: str, value, expected: str) -> None:
+        for name, tf in synthesized.items():
+            if path == name or path.startswith(name + "."):
+                problems.append(Problem(f"{name}.source", "synthesized",
+                                        f"{expected} [the QFT engine's {name} is {_fmt_tf(tf)}]"))
+                return
+        problems.append(Problem(path, value, expected))
+
+    hardware = design.plant is not None
+    check_physics(document=document, report=report, plant=design.plant, controller=design.controller,
+                  prefilter=design.prefilter if "prefilter" in document else None,
+                  sampling=design.sampling if (hardware or "sampling" in document) else None, qft=design.qft)
+    if problems:
+        raise DesignError(problems)
+
+
+def resolve_sources(design: Design, *, committed: bytes | None = None, use_cache: bool = True) -> Design:
+    """The design with its synthesized G and F filled in (unchanged when both come from the file).
+
+    Parameters
+    ----------
+    design : Design
+        As parsed (``load_design(..., resolve=False)``).
+    committed : bytes, optional
+        A record to take as the result when it belongs to the design (``codegen check`` passes the
+        committed ``synthesized.json``); a record that does not is ignored.
+    use_cache : bool
+        Read and write the user's cache (:mod:`codegen.design.synthesis_cache`).
+
+    Raises
+    ------
+    DesignError
+        The synthesized pair fails its specs or a physical check (lines on ``controller.source`` /
+        ``prefilter.source``).
+    """
+    if design.resolved:
+        return design
+    record = parse_record(committed, design) if committed is not None else None
+    if record is None and use_cache:
+        cached = synthesis_cache.read_entry(record_key(design))
+        record = parse_record(cached, design) if cached is not None else None
+    if record is None:
+        record = _synthesize(design)
+        if use_cache:
+            synthesis_cache.write_entry(record.key, record.to_bytes())
+    resolved = replace(design, synthesis=record,
+                       controller=record.controller if record.controller is not None else design.controller,
+                       prefilter=record.prefilter if record.prefilter is not None else design.prefilter)
+    _check_resolved(resolved)
+    return resolved
+
+
+def _item(v) -> str:
+    """A structure item as the design file writes it: "free", "real", "complex", a number or an [re, im] pair."""
+    if isinstance(v, str):
+        return v
+    if isinstance(v, list):
+        return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+    return f"{v:g}"
+
+
+def _items(values) -> str:
+    return "(" + ", ".join(_item(v) for v in values) + ")" if values else "none"
+
+
+def provenance_lines(design: Design) -> list[str]:
+    """What the generated header says about a synthesized G or F (empty when both come from the file)."""
+    if design.synthesis is None:
+        return []
+    lines = []
+    s = design.synthesis.settings
+    if "controller" in s:
+        st = s["controller"]["structure"]
+        lines.append(f"controller: synthesized by QFT loop shaping (seed {s['controller']['seed']}; structure: gain "
+                     f"{_item(st['gain'])}, zeros {_items(st['zeros'])}, poles {_items(st['poles'])}"
+                     f"{', an integrator' if st['integrator'] else ''})")
+    if "prefilter" in s:
+        lines.append(f"prefilter: synthesized by QFT prefilter design (seed {s['prefilter']['seed']})")
+    lines.append(f"({RECORD_FILE} in this folder holds the synthesis result, key {design.synthesis.key[:16]})")
+    return lines
