@@ -2,6 +2,22 @@
 
 The comparison covers every file ``codegen build`` writes, its manifest
 ``codegen-manifest.sha256`` included (regenerated in memory like the rest).
+
+Which designs: the one ``--design`` names; without it, the default design
+(``builtin:pendulum``) and every other shipped design that has a folder under
+``--out`` (``OUT/<design name>/``), so CI's plain ``codegen check`` covers every
+committed folder.
+
+A design with a synthesized G or F (``source = "synthesized"``) is resolved
+with the committed ``synthesized.json`` as the result when it belongs to the
+design (same design hash, generator version and settings): the committed
+synthesis is the truth the C is checked against, and the check does not
+depend on the machine's floating point. Without a usable committed record the
+synthesis runs (seeded) as in ``build``.
+
+A target the generator refuses for this design (a :class:`BuildError`, e.g. a
+filter whose poles 16-bit coefficients cannot hold) is up to date when nothing
+is committed for it, and stale when a folder is.
 """
 
 from __future__ import annotations
@@ -11,43 +27,84 @@ import difflib
 from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
-from codegen.design import load_design
+from codegen.design import BUILTIN_DEFAULT, builtin_design_names, load_design
+from codegen.design.synthesized import RECORD_FILE, resolve_sources
 from codegen.emit.render import TARGETS, generate
 from codegen.emit.writer import read_tree, with_manifest
+from codegen.errors import BuildError
 
-HELP = "regenerate every target of the design and diff against the committed generated/ folder"
+HELP = "regenerate every target of the design(s) and diff against the committed generated/ folder"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="generated", help="folder to compare with (default: generated)")
 
 
+def _designs(design_arg, out: Path) -> list:
+    """The designs to check, unresolved: ``--design``'s, or the default and the shipped ones with a folder."""
+    if design_arg is not None:
+        return [load_design(design_arg, resolve=False)]
+    designs = [load_design(f"builtin:{BUILTIN_DEFAULT}", resolve=False)]
+    for name in builtin_design_names():
+        if name == BUILTIN_DEFAULT:
+            continue
+        d = load_design(f"builtin:{name}", resolve=False)
+        if d.name and (out / d.name).is_dir():
+            designs.append(d)
+    return designs
+
+
+def _diff(folder: Path, want: dict[str, bytes], have: dict[str, bytes]) -> int:
+    stale = 0
+    for name in sorted(set(want) | set(have)):
+        if want.get(name) == have.get(name):
+            continue
+        stale += 1
+        if name not in have:
+            print(f"missing: {folder / name}")
+        elif name not in want:
+            print(f"extra:   {folder / name}")
+        else:
+            print(f"differs: {folder / name}")
+            diff = difflib.unified_diff(have[name].decode(errors="replace").splitlines(),
+                                        want[name].decode(errors="replace").splitlines(),
+                                        "committed", "regenerated", lineterm="", n=1)
+            for line in list(diff)[:20]:
+                print("    " + line)
+    return stale
+
+
 def run(args, out) -> int:
     require_folder_path(args.out, "--out")
-    design = load_design(args.design)
+    root = Path(args.out)
     stale = 0
-    for target in TARGETS:
-        folder = Path(args.out) / design.name / target
-        want = with_manifest(generate(design, target))
-        have = read_tree(folder, option="--out")
-        for name in sorted(set(want) | set(have)):
-            if want.get(name) == have.get(name):
+    summary = []
+    for design in _designs(args.design, root):
+        folders = {t: root / design.name / t for t in TARGETS}
+        have = {t: read_tree(folders[t], option="--out") for t in TARGETS}
+        committed = next((have[t][RECORD_FILE] for t in TARGETS if RECORD_FILE in have[t]), None)
+        design = resolve_sources(design, committed=committed)
+        built = []
+        for target in TARGETS:
+            try:
+                want = with_manifest(generate(design, target))
+            except BuildError as exc:
+                if have[target]:
+                    stale += 1
+                    print(f"refused: {folders[target]} is committed, but the generator refuses {target} for this "
+                          f"design now: {exc}")
+                else:
+                    print(f"{design.name} {target}: not built, the generator refuses it: {exc}")
                 continue
-            stale += 1
-            if name not in have:
-                print(f"missing: {folder / name}")
-            elif name not in want:
-                print(f"extra:   {folder / name}")
-            else:
-                print(f"differs: {folder / name}")
-                diff = difflib.unified_diff(have[name].decode(errors="replace").splitlines(),
-                                            want[name].decode(errors="replace").splitlines(),
-                                            "committed", "regenerated", lineterm="", n=1)
-                for line in list(diff)[:20]:
-                    print("    " + line)
+            stale += _diff(folders[target], want, have[target])
+            built.append(target)
+        summary.append((design.name, built))
     if stale:
         print(f"{args.out}/ is stale: {stale} file(s); run `codegen build --target T --out {args.out}` for each "
               f"target and commit")
         return 1
-    print(f"{args.out}/ is up to date ({', '.join(TARGETS)})")
+    if len(summary) == 1:
+        print(f"{args.out}/ is up to date ({', '.join(summary[0][1])})")
+    else:
+        print(f"{args.out}/ is up to date: " + "; ".join(f"{name} ({', '.join(t)})" for name, t in summary))
     return 0

@@ -391,8 +391,20 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     BuildError
         One line naming the design-file field and the numbers when the design's ranges do not fit
         the target (a resolution coarser than requested, a post-shift above the limit, an
-        unbounded signal).
+        unbounded signal). A problem with a synthesized filter says so: its numbers are not in the file.
     """
+    try:
+        return _fixed_tables(design, target, base)
+    except BuildError as exc:
+        for name, source in (("controller", design.controller_source), ("prefilter", design.prefilter_source)):
+            if source == "synthesized" and str(exc).startswith(f"{name}:"):
+                raise BuildError(f"{exc} (this {name} is synthesized, [{name}] source = \"synthesized\": a "
+                                 f"real limit of {target}, not of the synthesis; another target, or another "
+                                 f"[qft] structure)") from None
+        raise
+
+
+def _fixed_tables(design: Design, target: str, base: ControllerTables | None) -> FixedTables:
     if target not in FIXED_TARGETS:
         raise BuildError(f"--target: got {target!r}, expected one of {', '.join(FIXED_TARGETS)}")
     t = FIXED_TARGETS[target]
