@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from codegen.design import synthesis_cache
@@ -82,9 +82,9 @@ class SynthesisRecord:
     key: str
     design_sha256: str
     generator_version: str
-    settings: dict
-    controller: TF | None
-    prefilter: TF | None
+    settings: dict = field(hash=False)        # a dict: the key, which hashes the design file, stands for it
+    controller: TF | None = None
+    prefilter: TF | None = None
 
     def to_dict(self) -> dict:
         return {"format": RECORD_FORMAT, "key": self.key, "design_sha256": self.design_sha256,

@@ -64,7 +64,11 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
             design = with_controller(design, TF.from_dict(report["qft"]["controller"]),
                                      TF.from_dict(report["qft"]["prefilter"]))
     if design.controller is not None:
-        report["controller_source"] = "qft synthesis" if report.get("qft", {}).get("loop_shape") == "auto" \
+        auto = report.get("qft", {}).get("loop_shape") == "auto"
+        # "qft synthesis": --loop-shape auto's pair, or the file's source = "synthesized" (resolved as it loaded)
+        report["controller_source"] = "qft synthesis" if auto or design.controller_source == "synthesized" \
+            else "design file"
+        report["prefilter_source"] = "qft synthesis" if auto or design.prefilter_source == "synthesized" \
             else "design file"
         report["controller"] = design.controller.to_dict()
         report["prefilter"] = design.prefilter.to_dict()
