@@ -28,7 +28,8 @@ from pathlib import Path
 
 from codegen.commands.paths import require_folder_path
 from codegen.design import BUILTIN_DEFAULT, builtin_design_names, load_design
-from codegen.design.synthesized import RECORD_FILE, resolve_sources
+from codegen.design.synthesis_record import RECORD_FILE
+from codegen.design.synthesized import resolve_sources
 from codegen.emit.render import TARGETS, generate
 from codegen.emit.writer import read_tree, with_manifest
 from codegen.errors import BuildError

@@ -12,21 +12,18 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 from codegen.design.fixed_section import FixedPointSpec, parse_fixed_point
 from codegen.design.physics import check_physics
 from codegen.design.qft_section import parse_qft
 from codegen.design.reader import Reader
 from codegen.design.shaper_section import ShaperSpec, parse_shaper
+from codegen.design.synthesis_record import SynthesisRecord
 from codegen.design.tfspec import read_tf
 from codegen.errors import Problem
 from codegen.lti import TF
 from codegen.models.pendulum import PARAMETER_UNITS, VARIANTS, PendulumParameters
 from codegen.qft.problem import QftProblem
-
-if TYPE_CHECKING:
-    from codegen.design.synthesized import SynthesisRecord
 
 __all__ = [
     "Design", "PlantSpec", "PayloadSpec", "SamplingSpec", "EncoderSpec", "ActuatorSpec",
@@ -246,7 +243,7 @@ class Design:
         Where G and F came from: ``"file"`` (the numbers of ``[controller]`` / ``[prefilter]``, or F = 1 for an
         absent ``[prefilter]``) or ``"synthesized"`` (the QFT engine's, :mod:`codegen.design.synthesized`).
     synthesis : SynthesisRecord or None
-        The QFT synthesis result behind a synthesized G or F (:class:`codegen.design.synthesized.SynthesisRecord`);
+        The QFT synthesis result behind a synthesized G or F (:class:`codegen.design.synthesis_record.SynthesisRecord`);
         None when both come from the file. While it is None for a synthesized source (``load_design(...,
         resolve=False)``), that filter is None too: :func:`codegen.design.synthesized.resolve_sources` fills both.
     """
@@ -268,7 +265,7 @@ class Design:
     fixed_point: FixedPointSpec | None = None
     controller_source: str = "file"
     prefilter_source: str = "file"
-    synthesis: "SynthesisRecord | None" = None
+    synthesis: SynthesisRecord | None = None
     document: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property

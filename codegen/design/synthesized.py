@@ -40,62 +40,22 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 from codegen.design import synthesis_cache
 from codegen.design.physics import check_physics
 from codegen.design.schema import Design
+from codegen.design.synthesis_record import RECORD_FILE, RECORD_FORMAT, SynthesisRecord
 from codegen.design.tfspec import MAX_ORDER
 from codegen.errors import DesignError, Problem
 from codegen.lti import TF
 from codegen.version import __version__
 
-__all__ = ["SynthesisRecord", "resolve_sources", "record_key", "parse_record", "expected_settings",
-           "provenance_lines", "RECORD_FORMAT", "RECORD_FILE"]
-
-RECORD_FORMAT = "codegen-synthesis-1"
-RECORD_FILE = "synthesized.json"
-"""Name of the record in a generated target folder."""
-
 _RECORD_KEYS = {"format", "key", "design_sha256", "generator_version", "settings", "controller", "prefilter"}
 
-
-@dataclass(frozen=True)
-class SynthesisRecord:
-    """The QFT engine's G and F for one design, as cached and committed.
-
-    Attributes
-    ----------
-    key : str
-        :func:`record_key` of the design (hex SHA-256).
-    design_sha256 : str
-        SHA-256 of the design file's bytes.
-    generator_version : str
-        The codegen version that synthesized it.
-    settings : dict
-        The ``[qft.synthesis]`` and ``[qft.prefilter]`` options used (:func:`expected_settings`), JSON values.
-    controller, prefilter : TF or None
-        The synthesized G(s) and F(s); None for the one that comes from the design file.
-    """
-
-    key: str
-    design_sha256: str
-    generator_version: str
-    settings: dict = field(hash=False)        # a dict: the key, which hashes the design file, stands for it
-    controller: TF | None = None
-    prefilter: TF | None = None
-
-    def to_dict(self) -> dict:
-        return {"format": RECORD_FORMAT, "key": self.key, "design_sha256": self.design_sha256,
-                "generator_version": self.generator_version, "settings": self.settings,
-                "controller": None if self.controller is None else self.controller.to_dict(),
-                "prefilter": None if self.prefilter is None else self.prefilter.to_dict()}
-
-    def to_bytes(self) -> bytes:
-        """Canonical JSON (sorted keys, shortest round-trip floats, ``\\n`` line ends): the same record, the same bytes."""
-        return (json.dumps(self.to_dict(), indent=2, sort_keys=True, allow_nan=False) + "\n").encode()
-
+__all__ = ["SynthesisRecord", "resolve_sources", "record_key", "parse_record", "expected_settings",
+           "provenance_lines", "RECORD_FORMAT", "RECORD_FILE"]
 
 def record_key(design: Design) -> str:
     """SHA-256 (hex) of the design file's SHA-256 and the generator version: the cache key."""

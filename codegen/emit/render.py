@@ -129,7 +129,7 @@ def generate(design: Design, target: str, tables: ControllerTables | None = None
     out = {name: text.encode() for name, text in files.items()}
     if design.synthesis is not None:
         # the QFT engine's G and F this C was built from: `codegen check` takes the committed one as the result
-        from codegen.design.synthesized import RECORD_FILE
+        from codegen.design.synthesis_record import RECORD_FILE
 
         out[RECORD_FILE] = design.synthesis.to_bytes()
     manifest = {

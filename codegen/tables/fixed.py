@@ -398,9 +398,10 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     except BuildError as exc:
         for name, source in (("controller", design.controller_source), ("prefilter", design.prefilter_source)):
             if source == "synthesized" and str(exc).startswith(f"{name}:"):
-                raise BuildError(f"{exc} (this {name} is synthesized, [{name}] source = \"synthesized\": a "
-                                 f"real limit of {target}, not of the synthesis; another target, or another "
-                                 f"[qft] structure)") from None
+                where = f"{name}.source"
+                raise BuildError(f"{where}: got 'synthesized', expected a synthesized {name} that {target} can "
+                                 f"hold, a limit of the target, not of the synthesis (another target, or another "
+                                 f"[qft] structure): {exc}") from None
         raise
 
 
