@@ -259,18 +259,43 @@ def test_an_unresolved_design_is_not_generated(cache):
         generate(load_design(NAME, resolve=False), "float64")
 
 
-def test_a_synthesis_that_misses_a_spec_is_refused(cache, tmp_path, capsys):
-    """An output-disturbance peak no controller of the loop can meet: one line on controller.source."""
-    text = _text("pendulum_qft").replace("limit_db = 4.0 ", "limit_db = 0.5 ").replace(
-        "[qft.synthesis]", "[qft.synthesis]\nmax_rounds = 1")
-    bad = tmp_path / "bad.toml"
-    bad.write_text(text)
+def test_a_synthesis_that_misses_a_spec_is_refused(fresh_cache, tmp_path, capsys, monkeypatch):
+    """The engine's answer is checked, not trusted: a G (here the engine's, at a tenth of its gain) that misses
+    the disturbance specs on the dense check is one line on controller.source, and nothing is written."""
+    from codegen.qft.check import check_design
+
+    real = qsyn.synthesize
+
+    def weak(problem, *a, **k):
+        syn = real(problem, *a, **k)
+        G = replace(syn.G, num=tuple(0.1 * v for v in syn.G.num))
+        return replace(syn, G=G, check=check_design(problem, G, syn.F))
+
+    monkeypatch.setattr(qsyn, "synthesize", weak)
     out = tmp_path / "out"
-    assert main(["build", "--design", str(bad), "--target", "float64", "--out", str(out)]) == 2
+    assert main(["build", "--design", NAME, "--target", "float64", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("codegen build: controller.source: got 'synthesized', expected a [qft] "
-                                               "problem whose synthesized G"), err
-    assert "output_disturbance" in err[0] and not out.exists()
+    # one line per problem: G misses the disturbance specs, and F (designed for the engine's G) tracking
+    assert len(err) == 2, err
+    assert err[0].startswith("codegen build: controller.source: got 'synthesized', expected a [qft] problem whose "
+                             "synthesized G") and "input_disturbance margin -" in err[0]
+    assert err[1].startswith("codegen build: prefilter.source: got 'synthesized', expected a [qft] problem whose "
+                             "synthesized F") and "tracking" in err[1]
+    assert not out.exists()
+    assert not (fresh_cache / "synthesis").exists()          # a refused synthesis is not cached
+
+
+def test_a_synthesis_without_a_solution_is_one_line(cache, monkeypatch):
+    def none(*a, **k):
+        raise qsyn.SynthesisError("no allowed and stabilizing gain for structure {...} (round 1)")
+
+    monkeypatch.setattr(qsyn, "synthesize", none)
+    bare = load_design(NAME, resolve=False)
+    with pytest.raises(DesignError) as err:
+        resolve_sources(bare, use_cache=False)
+    assert err.value.lines() == ["controller.source: got 'synthesized', expected a [qft.synthesis] structure the QFT "
+                                 "loop shaping can stabilize (no allowed and stabilizing gain for structure {...} "
+                                 "(round 1))"]
 
 
 def test_q15_refuses_the_synthesized_prefilter_with_the_reason(design):
@@ -298,16 +323,17 @@ def test_numbers_beside_source_synthesized_are_one_line(base):
 
 @pytest.mark.parametrize("table", ["controller", "prefilter"])
 def test_a_bad_source_is_one_line(table):
-    text = _text("pendulum_qft").replace(f'[{table}]', f'[{table}]\nsource = "qft"\n[x{table}]', 1) \
-        .replace(f'[x{table}]\nsource = "synthesized"', "", 1)
+    text = _text("pendulum_qft")
+    at = text.index('source = "synthesized"', text.index(f"\n[{table}]"))
+    text = text[:at] + 'source = "qft"' + text[at + len('source = "synthesized"'):]
     lines = _lines(text)
     assert lines == [f"{table}.source: got 'qft', expected one of 'file', 'synthesized'"]
 
 
 def test_synthesized_needs_the_synthesis_settings():
     text = _text("pendulum_qft")
-    start = text.index("[qft.synthesis]")
-    end = text.index("[qft.check]")
+    start = text.index("\n[qft.synthesis]")
+    end = text.index("\n[qft.check]")
     lines = _lines(text[:start] + text[end:])
     assert lines == ["controller.source: got 'synthesized', expected 'file', or a design with a [qft] table and its "
                      "[qft.synthesis] table (the QFT problem and the structure of G to synthesize)"]
@@ -317,7 +343,7 @@ def test_synthesized_needs_a_qft_table():
     text = _text("pendulum").replace("[controller]                      # G(s) of the paper: k (s - zeros) / (s - "
                                      "poles), roots in rad/s\ngain = 1955.8085\nzeros = [-1.616]\npoles = [-17.46, "
                                      "-29.17]", '[controller]\nsource = "synthesized"')
-    text = text[:text.index("# ----")] + text[text.index("[shaper]"):]
+    text = text[:text.index("\n# ----")] + text[text.index("\n[shaper]"):]
     lines = _lines(text)
     assert lines == ["controller.source: got 'synthesized', expected 'file', or a design with a [qft] table and its "
                      "[qft.synthesis] table (the QFT problem and the structure of G to synthesize)"]
@@ -327,8 +353,8 @@ def test_a_synthesized_prefilter_needs_the_tracking_spec():
     text = _text("qft_example").replace("[prefilter]                       # F(s) on the speed reference: 2.5 / "
                                         "(s + 2.5)\ngain = 2.5\nzeros = []\npoles = [-2.5]",
                                         '[prefilter]\nsource = "synthesized"')
-    start = text.index("[qft.specs.tracking]")
-    end = text.index("[qft.synthesis]")
+    start = text.index("\n[qft.specs.tracking]")
+    end = text.index("\n[qft.synthesis]")
     lines = _lines(text[:start] + text[end:])
     assert lines == ["prefilter.source: got 'synthesized', expected 'file', or a design with a [qft] table and its "
                      "[qft.specs.tracking] table (the prefilter is designed to meet the tracking spec)"]
@@ -338,9 +364,9 @@ def test_a_qft_only_design_synthesizes_at_load(cache, counted):
     """builtin:qft_example with source = "synthesized": G from the engine, F designed for it."""
     text = _text("qft_example")
     for table in ("controller", "prefilter"):
-        start = text.index(f"[{table}]")
-        end = text.index("\n\n", start)
-        text = text[:start] + f'[{table}]\nsource = "synthesized"' + text[end:]
+        start = text.index(f"\n[{table}]")
+        end = text.index("\n\n", start + 1)
+        text = text[:start] + f'\n[{table}]\nsource = "synthesized"' + text[end:]
     d = load_design_text(text.encode(), "dc.toml")
     syn = qsyn.synthesize(load_design_text(text.encode(), "dc.toml", resolve=False).qft)
     assert d.controller == syn.G and d.prefilter == syn.F and len(counted) == 2
