@@ -31,7 +31,8 @@ class SynthesisRecord:
     generator_version : str
         The codegen version that synthesized it.
     settings : dict
-        The ``[qft.synthesis]`` and ``[qft.prefilter]`` options used (:func:`codegen.design.synthesized.expected_settings`), JSON values.
+        The ``[qft.synthesis]`` and ``[qft.prefilter]`` options used, JSON values
+        (:func:`codegen.design.synthesized.expected_settings`).
     controller, prefilter : TF or None
         The synthesized G(s) and F(s); None for the one that comes from the design file.
     """
@@ -50,5 +51,5 @@ class SynthesisRecord:
                 "prefilter": None if self.prefilter is None else self.prefilter.to_dict()}
 
     def to_bytes(self) -> bytes:
-        """Canonical JSON (sorted keys, shortest round-trip floats, ``\\n`` line ends): the same record, the same bytes."""
+        """Canonical JSON (sorted keys, shortest round-trip floats, ``\\n`` line ends): one record, one byte string."""
         return (json.dumps(self.to_dict(), indent=2, sort_keys=True, allow_nan=False) + "\n").encode()

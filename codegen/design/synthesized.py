@@ -169,7 +169,10 @@ def parse_record(data: bytes, design: Design) -> SynthesisRecord | None:
 
 # ------------------------------------------------------------------------ synthesis
 def _fmt_tf(tf: TF) -> str:
-    return "{num: [" + ", ".join(f"{v:.6g}" for v in tf.num) + "], den: [" + ", ".join(f"{v:.6g}" for v in tf.den) + "]}"
+    def coeffs(values) -> str:
+        return ", ".join(f"{v:.6g}" for v in values)
+
+    return f"{{num: [{coeffs(tf.num)}], den: [{coeffs(tf.den)}]}}"
 
 
 def _synthesize(design: Design) -> SynthesisRecord:
@@ -185,8 +188,8 @@ def _synthesize(design: Design) -> SynthesisRecord:
         try:
             syn = qsyn.synthesize(problem, design_prefilter_too=design.prefilter_source == "synthesized")
         except qsyn.SynthesisError as exc:
-            raise DesignError(Problem("controller.source", "synthesized",
-                                      f"a [qft.synthesis] structure the QFT loop shaping can stabilize ({exc})")) from None
+            raise DesignError(Problem("controller.source", "synthesized", f"a [qft.synthesis] structure the QFT loop "
+                                                                          f"shaping can stabilize ({exc})")) from None
         G = syn.G
         if design.prefilter_source == "synthesized":
             F, chk = syn.F, syn.check
