@@ -67,7 +67,14 @@ def test_make_design_from_keywords_is_the_same_design(source):
     if d.plant is not None:
         # the C differs only in the provenance: the source label and the hash of the design's text
         for target in codegen.NUMERIC_TARGETS:
-            a, b = codegen.generate(d, target), codegen.generate(made, target)
+            try:
+                a = codegen.generate(d, target)
+            except BuildError as exc:       # a target that cannot hold this design refuses both the same way
+                with pytest.raises(BuildError) as again:
+                    codegen.generate(made, target)
+                assert again.value.lines() == exc.lines()
+                continue
+            b = codegen.generate(made, target)
             assert set(a) == set(b)
             name = f"{d.name}_{codegen.numeric_target(target).suffix}.c"
             strip = re.compile(rb"^.*(sha256|design file|source).*$", re.M | re.I)

@@ -65,7 +65,11 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
             design = with_controller(design, TF.from_dict(report["qft"]["controller"]),
                                      TF.from_dict(report["qft"]["prefilter"]))
     if design.controller is not None:
-        report["controller_source"] = "qft synthesis" if report.get("qft", {}).get("loop_shape") == "auto" \
+        auto = report.get("qft", {}).get("loop_shape") == "auto"
+        # "qft synthesis": --loop-shape auto's pair, or the file's source = "synthesized" (resolved as it loaded)
+        report["controller_source"] = "qft synthesis" if auto or design.controller_source == "synthesized" \
+            else "design file"
+        report["prefilter_source"] = "qft synthesis" if auto or design.prefilter_source == "synthesized" \
             else "design file"
         assert design.prefilter is not None         # F defaults to 1 when there is a controller
         report["controller"] = design.controller.to_dict()

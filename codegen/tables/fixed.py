@@ -395,8 +395,21 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
     BuildError
         One line naming the design-file field and the numbers when the design's ranges do not fit
         the target (a resolution coarser than requested, a post-shift above the limit, an
-        unbounded signal).
+        unbounded signal). A problem with a synthesized filter says so: its numbers are not in the file.
     """
+    try:
+        return _fixed_tables(design, target, base)
+    except BuildError as exc:
+        for name, source in (("controller", design.controller_source), ("prefilter", design.prefilter_source)):
+            if source == "synthesized" and str(exc).startswith(f"{name}:"):
+                where = f"{name}.source"
+                raise BuildError(f"{where}: got 'synthesized', expected a synthesized {name} that {target} can "
+                                 f"hold, a limit of the target, not of the synthesis (another target, or another "
+                                 f"[qft] structure): {exc}") from None
+        raise
+
+
+def _fixed_tables(design: Design, target: str, base: ControllerTables | None) -> FixedTables:
     t = numeric_target(target, "target", family="fixed")
     spec = design.fixed_point or FixedPointSpec()
     base = base or controller_tables(design)
