@@ -447,12 +447,30 @@ def _finite(v) -> bool:
 
 
 def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:
-    """The report ``codegen design --json`` prints (plant, QFT, modes, shaper, discretization, fixed point)."""
+    """The report ``codegen design --json`` prints (plant, QFT, modes, shaper, discretization, fixed point).
+
+    Parameters
+    ----------
+    design : Design
+    loop_shape : {"file", "auto"}
+        QFT: check the design's G and F, or synthesize them (needs a [qft] table).
+    plot_dir : path, optional
+        QFT: write the Nichols charts, closed-loop checks and time responses (PNG) into this folder.
+    """
+    import os
+
     from codegen.review import design_report as _design_report
 
+    problems = []
     if loop_shape not in ("file", "auto"):
-        raise DesignError(Problem("loop_shape", loop_shape, "'file' or 'auto'", argument=True))
-    if loop_shape == "auto":
-        _need(design, "qft", "the QFT problem to synthesize for")
+        problems.append(Problem("loop_shape", loop_shape, "'file' or 'auto'", argument=True))
+    elif loop_shape == "auto" and design.qft is None:
+        problems.append(Problem("loop_shape", "auto", "a design with a [qft] table", argument=True))
+    if plot_dir is not None:
+        if design.qft is None:
+            problems.append(Problem("plot_dir", str(plot_dir), "a design with a [qft] table", argument=True))
+        elif os.path.exists(plot_dir) and not os.path.isdir(plot_dir):
+            problems.append(Problem("plot_dir", str(plot_dir), "a directory (created if missing)", argument=True))
+    if problems:
+        raise DesignError(problems)
     return _design_report(design, loop_shape=loop_shape, plot_dir=plot_dir)
-

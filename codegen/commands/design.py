@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import os
 
-from codegen.errors import DesignError, Problem
 
 HELP = "report on a design: linearized plant, QFT checks, closed-loop modes, shaper"
 
@@ -18,27 +16,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="QFT: write the Nichols charts, closed-loop checks and time responses (PNG) into DIR")
 
 
-def _check_qft_options(args, design) -> None:
-    """Option errors before anything is computed or written (exit 2, nothing written)."""
-    problems = []
-    if args.loop_shape == "auto" and design.qft is None:
-        problems.append(Problem("--loop-shape", "auto", "a design file with a [qft] table"))
-    if args.plot is not None:
-        if design.qft is None:
-            problems.append(Problem("--plot", args.plot, "a design file with a [qft] table"))
-        elif os.path.exists(args.plot) and not os.path.isdir(args.plot):
-            problems.append(Problem("--plot", args.plot, "a directory (created if missing)"))
-    if problems:
-        raise DesignError(problems)
+# design_report()'s arguments as the command line spells them
+OPTION_FIELDS = {"plot_dir": "--plot"}
 
 
 def run(args, out) -> int:
-    from codegen.design import load_design
-    from codegen.review import design_report, format_text
+    from codegen import api
+    from codegen.review import format_text
 
-    design = load_design(args.design)
-    _check_qft_options(args, design)
-    report = design_report(design, loop_shape=args.loop_shape, plot_dir=args.plot)
+    design = api.load_design(args.design)
+    report = api.design_report(design, loop_shape=args.loop_shape, plot_dir=args.plot)
     if args.json:
         out(report)
     else:
