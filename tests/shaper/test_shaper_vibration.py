@@ -69,7 +69,9 @@ def test_phasor_derivative_is_the_derivative_in_lambda():
 def test_convolution_multiplies_vibration(x, y, wn, zeta):
     sx = ImpulseSequence.from_arrays([p[0] for p in x], [p[1] for p in x]).normalized()
     sy = ImpulseSequence.from_arrays([p[0] for p in y], [p[1] for p in y]).normalized()
-    conv = convolve([sx, sy])
+    # The product is exact without the default merge of impulses closer than 1e-9 of the span (which moves
+    # an impulse by up to that much: hypothesis found two impulses 1e-9 s apart); equal times still add.
+    conv = convolve([sx, sy], tolerance=0.0)
     assert conv.total == pytest.approx(1.0, abs=1e-12)
     assert conv.residual_vibration(wn, zeta) == pytest.approx(
         sx.residual_vibration(wn, zeta) * sy.residual_vibration(wn, zeta), rel=1e-9, abs=1e-12)
