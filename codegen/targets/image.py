@@ -121,7 +121,7 @@ def _check_cflags(extra: Sequence[str]) -> None:
 
 
 def build_image(
-    target: str | Part,
+    part: str | Part,
     sources: Iterable[str | os.PathLike],
     include_dirs: Iterable[str | os.PathLike] = (),
     opt: str = "-O2",
@@ -132,11 +132,11 @@ def build_image(
     stack_bytes: int | None = None,
     heap_bytes: int | None = None,
 ) -> Image:
-    """Compile and link a bare-metal test image for one target.
+    """Compile and link a bare-metal test image for one Cortex-M part.
 
     Parameters
     ----------
-    target : str or Part
+    part : str or Part
         Part name (``"m4f"``, ``"m7"``, ``"m3"``, ``"m0"``, ...) or a :class:`Part`.
     sources : iterable of path
         The caller's C (or ``.S``) sources: the code under test and an adapter that
@@ -162,13 +162,13 @@ def build_image(
     Raises
     ------
     ValueError
-        Bad arguments: unknown target or optimization level, forbidden flag, no
+        Bad arguments: unknown part or optimization level, forbidden flag, no
         ``trace_adapter.h``, two sources with the same file stem.
     codegen.errors.ToolchainError
         A tool is missing, or compiling or linking failed (the message holds the
         compiler's output).
     """
-    tgt = get_part(target)
+    tgt = get_part(part)
     if opt not in OPT_LEVELS:
         raise ValueError(f"opt: got {opt!r}, expected one of {', '.join(OPT_LEVELS)}")
     extra = tuple(extra_cflags)
@@ -251,15 +251,15 @@ def build_image(
     )
 
 
-def write_image_sources(target: str | Part, dest: str | os.PathLike, opt: str = "-O2") -> list[Path]:
-    """Write the harness sources and a Makefile for one target into ``dest``, for a board bring-up.
+def write_image_sources(part: str | Part, dest: str | os.PathLike, opt: str = "-O2") -> list[Path]:
+    """Write the harness sources and a Makefile for one part into ``dest``, for a board bring-up.
 
     The Makefile compiles with exactly the flags :func:`build_image` uses; ``make
     SOURCES="controller.c adapter.c" INCLUDES=-Iinclude`` builds ``image.elf`` and
     ``make run`` runs it under QEMU in the current folder (``trace_in.bin`` in,
     ``trace_out.bin`` and ``trace_ticks.bin`` out). Returns the files written.
     """
-    tgt = get_part(target)
+    tgt = get_part(part)
     if opt not in OPT_LEVELS:
         raise ValueError(f"opt: got {opt!r}, expected one of {', '.join(OPT_LEVELS)}")
     out = Path(dest)
@@ -274,7 +274,7 @@ def write_image_sources(target: str | Part, dest: str | os.PathLike, opt: str = 
     join = " ".join
     cflags = join(MANDATORY_CFLAGS + (opt,))
     text = (
-        f"# Bare-metal test image, target {tgt.name}: {machine.description}.\n"
+        f"# Bare-metal test image, part {tgt.name}: {machine.description}.\n"
         "# Written by codegen.targets.write_image_sources.\n"
         "#   make SOURCES=\"controller.c adapter.c\" INCLUDES=-Iinclude\n"
         "#   make run     (trace_in.bin -> trace_out.bin, trace_ticks.bin)\n"

@@ -261,7 +261,7 @@ def counts_from_run(image: Image, result: RunResult) -> InstructionCounts:
         raise EmulatorError(
             f"{image.part.name}: SysTick counts {calibration:.4f} ticks per instruction, "
             f"expected {ratio:.4f} ({image.part.machine.systick_hz} Hz, icount shift "
-            f"{ICOUNT_SHIFT}): the machine's clock is not what the target table says"
+            f"{ICOUNT_SHIFT}): the machine's clock is not what the part table says"
         )
     if ratio <= 2.0:
         raise EmulatorError(f"{ratio} ticks per instruction is too coarse for exact counts")

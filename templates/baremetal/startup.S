@@ -1,7 +1,7 @@
 /*
  * startup.S - vector table and reset handler of the bare-metal test image.
  *
- * Hand-written, shared by every Cortex-M target (ARMv6-M, ARMv7-M, ARMv7E-M):
+ * Hand-written, shared by every Cortex-M part (ARMv6-M, ARMv7-M, ARMv7E-M):
  * only Thumb instructions that exist on ARMv6-M are used.
  *
  * Reset_Handler, in this order:
