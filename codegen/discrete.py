@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 
 __all__ = ["Section", "DiscreteSystem", "discretize", "METHODS"]
 
@@ -143,6 +143,7 @@ def discretize(tf: TF, period_s: float, method: str = "tustin", prewarp_rad_s: f
     prewarp_rad_s : float, optional
         Tustin only: frequency (rad/s) where the discrete response equals the continuous one.
     """
+    tf = as_tf(tf, "tf")
     if method not in METHODS:
         raise ValueError(f"method: got {method!r}, expected one of {METHODS}")
     if not tf.is_proper():

@@ -187,3 +187,26 @@ def test_state_space_where_a_plant_is_expected():
     np.testing.assert_allclose(d.qft.plant.nominal().freqresp(w), [control.evalfr(P, 1j * x) for x in w], rtol=1e-10)
     report = codegen.check_qft(d)
     assert set(report.meets()) == {"stability", "output_disturbance", "tracking", "control_effort"}
+
+
+def test_engine_entries_take_python_control_objects():
+    """Every public engine function that takes a transfer function takes python-control's too."""
+    from codegen.discrete import discretize
+    from codegen.models import closed_loop_poles, linear_model
+    from codegen.qft import high_frequency_gain_db, loop_margins
+    from codegen.qft.specs import closed_loop_tf
+
+    d = codegen.load_design()
+    G_tf, G_ct = d.controller, d.controller.to_control()
+    P_ss = control.ss(control.tf([1.0], [0.6, 1.0, 0.0]))
+    P_tf = codegen.as_tf(P_ss)
+    assert discretize(G_ct, 1e-3).sections == discretize(G_tf, 1e-3).sections
+    lm = linear_model(d.plant.parameters, d.plant.variant)
+    np.testing.assert_allclose(np.sort_complex(closed_loop_poles(lm, G_ct)),
+                               np.sort_complex(closed_loop_poles(lm, G_tf)), rtol=1e-12)
+    assert high_frequency_gain_db(G_ct) == high_frequency_gain_db(G_tf)
+    assert loop_margins(control.series(P_ss, G_ct)).to_dict() == pytest.approx(
+        loop_margins(P_tf * G_tf).to_dict(), rel=1e-9)
+    a = closed_loop_tf("tracking", P_ss, G_ct, 1.0, d.prefilter.to_control())
+    b = closed_loop_tf("tracking", P_tf, G_tf, codegen.TF.gain(1.0), d.prefilter)
+    np.testing.assert_allclose(a.freqresp([0.5, 5.0]), b.freqresp([0.5, 5.0]), rtol=1e-9)

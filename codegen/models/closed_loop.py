@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.lti import TF, tf2ss
+from codegen.lti import TF, tf2ss, as_tf
 from codegen.models.linear import LinearModel
 
 __all__ = ["Mode", "closed_loop_poles", "closed_loop_modes", "modes_from_poles"]
@@ -53,6 +53,7 @@ def closed_loop_poles(model: LinearModel, controller: TF) -> np.ndarray:
     controllable canonical realization form one block matrix whose eigenvalues
     are returned, sorted by magnitude.
     """
+    controller = as_tf(controller, "controller")
     A, B, C, _ = model.state_space()
     Cx = C[:1]
     Ag, Bg, Cg, Dg = tf2ss(controller.num, controller.den)
@@ -77,4 +78,5 @@ def modes_from_poles(poles) -> list[Mode]:
 
 def closed_loop_modes(model: LinearModel, controller: TF) -> list[Mode]:
     """The closed loop's underdamped modes (wn in rad/s, zeta), sorted by wn."""
+    controller = as_tf(controller, "controller")
     return modes_from_poles(closed_loop_poles(model, controller))

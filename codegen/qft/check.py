@@ -226,6 +226,7 @@ def _refine(fn, sample, w, j, band):
 
 def closed_loop_poles(problem: QftProblem, G: TF, samples: np.ndarray) -> list[np.ndarray]:
     """Roots of dp dg dh + np ng nh for every plant sample."""
+    G = as_tf(G, "G")
     cn, cd = problem.plant.coefficients(samples)
     H = problem.sensor
     out = []

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 
 __all__ = ["LoopMargins", "loop_margins", "implied_margins"]
 
@@ -68,6 +68,7 @@ class LoopMargins:
 
 def loop_margins(L: TF) -> LoopMargins:
     """Gain and phase margins and crossover frequencies of L(s) (continuous time)."""
+    L = as_tf(L, "L")
     n = _poly_jw(L.num)
     d = _poly_jw(L.den)
     conj = np.conj

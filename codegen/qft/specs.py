@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 from codegen.qft.problem import Spec
 
 __all__ = ["closed_loop_response", "closed_loop_tf", "ConstraintTable", "constraint_coefficients",
@@ -82,6 +82,10 @@ def closed_loop_tf(kind: str, plant: TF, G: TF, H: TF, F: TF | None = None) -> T
     output disturbance dp dg dh / D, control effort ng dp dh / D, tracking
     nf np ng dh / (df D).
     """
+    plant = as_tf(plant, "plant")
+    G = as_tf(G, "G")
+    H = as_tf(H, "H")
+    F = None if F is None else as_tf(F, "F")
     pm = np.polymul
     npl, dpl = np.asarray(plant.num), np.asarray(plant.den)
     ng, dg, nh, dh = map(np.asarray, (G.num, G.den, H.num, H.den))

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from codegen.lti import TF
+from codegen.lti import TF, as_tf
 from codegen.qft.check import CheckReport, check_design, dense_frequencies
 from codegen.qft.loopgain import LoopGainProblem
 from codegen.qft.prefilter import PrefilterResult, design_prefilter
@@ -49,6 +49,7 @@ class SynthesisError(RuntimeError):
 
 def high_frequency_gain_db(tf: TF) -> float:
     """20 log10 |lim s^r tf(s)| as s -> inf, r the relative degree (dB): the leading-coefficient ratio."""
+    tf = as_tf(tf, "tf")
     return float(db(tf.num[0] / tf.den[0]))
 
 
