@@ -94,6 +94,29 @@ def _tables_from_systems(value, path: str):
     return value
 
 
+def _document_text(base: Design | None, name: str | None, description: str | None, sections: dict) -> str:
+    document = copy.deepcopy(base.document) if base is not None else {}
+    document.setdefault("design", {})
+    if name is not None:
+        document["design"]["name"] = name
+    if description is not None:
+        document["design"]["description"] = description
+    for key, value in sections.items():
+        if value is None:
+            document.pop(key, None)
+        elif key in ("controller", "prefilter"):
+            document[key] = _tf_table(value, key)
+        elif isinstance(value, dict):
+            document[key] = _tables_from_systems(copy.deepcopy(value), key)
+        else:
+            raise DesignError(Problem(key, value, "a table (dict) of design-file keys", argument=True))
+    try:
+        return document_to_toml(document)
+    except TypeError as exc:
+        raise DesignError(Problem("sections", str(exc), "numbers, strings, booleans, lists and tables",
+                                  argument=True)) from None
+
+
 def make_design(name: str | None = None, *, base: Design | None = None, description: str | None = None,
                 **sections) -> Design:
     """A design from keyword arguments, validated exactly like a design file.
@@ -127,25 +150,11 @@ def make_design(name: str | None = None, *, base: Design | None = None, descript
     >>> d.name, d.controller.order
     ('crane_b', 2)
     """
-    document = copy.deepcopy(base.document) if base is not None else {}
-    document.setdefault("design", {})
-    if name is not None:
-        document["design"]["name"] = name
-    if description is not None:
-        document["design"]["description"] = description
-    for key, value in sections.items():
-        if value is None:
-            document.pop(key, None)
-        elif key in ("controller", "prefilter"):
-            document[key] = _tf_table(value, key)
-        elif isinstance(value, dict):
-            document[key] = _tables_from_systems(copy.deepcopy(value), key)
-        else:
-            raise DesignError(Problem(key, value, "a table (dict) of design-file keys"))
     try:
-        text = document_to_toml(document)
-    except TypeError as exc:
-        raise DesignError(Problem("sections", str(exc), "numbers, strings, booleans, lists and tables")) from None
+        text = _document_text(base, name, description, sections)
+    except RecursionError:
+        raise DesignError(Problem("sections", "tables or lists nested too deeply", "a design document's few levels "
+                                  "of tables", argument=True)) from None
     # not the base file's name: the generated C's provenance must not claim that file's hash
     return design_from_text(text, source="<python>")
 
