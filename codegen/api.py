@@ -24,16 +24,19 @@ Errors are :class:`~codegen.errors.DesignError` (a bad design field or argument)
 
 from __future__ import annotations
 
-import copy
 import math
+import numbers
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from codegen.design import Design, load_design, load_design_text
+from codegen.design import Design, load_design_text
+from codegen.design import load_design as _load_design
 from codegen.design.physics import MAX_SIMULATION_STEPS
+from codegen.design.revise import revise
 from codegen.design.toml_text import document_to_toml
 from codegen.errors import DesignError, Problem
-from codegen.lti import TF, as_tf
+from codegen.lti import as_tf
 from codegen.numeric import NUMERIC_TARGETS, numeric_target
 
 __all__ = [
@@ -46,6 +49,20 @@ SCENARIOS = ("step", "square", "operator")
 
 
 # ------------------------------------------------------------------ designs
+def load_design(path: str | os.PathLike | None = None) -> Design:
+    """A design from a design file (TOML), ``"builtin:NAME"``, or the built-in paper design (None).
+
+    Examples
+    --------
+    >>> import codegen
+    >>> codegen.load_design("builtin:qft_example").qft.plant.names
+    ['K', 'Tm', 'Te']
+    """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise DesignError(Problem("design", path, "a design file path, 'builtin:NAME' or None", argument=True))
+    return _load_design(os.fspath(path) if path is not None else None)
+
+
 def design_from_text(text: str | bytes, source: str = "<string>") -> Design:
     """A design from the text of a design file (TOML).
 
@@ -63,58 +80,12 @@ def design_from_text(text: str | bytes, source: str = "<string>") -> Design:
     >>> codegen.design_from_text(text).name
     'qft_dc_motor'
     """
+    if not isinstance(text, (str, bytes, bytearray)):
+        raise DesignError(Problem("text", text, "the design file's text (str or bytes)", argument=True))
+    if not isinstance(source, str):
+        raise DesignError(Problem("source", source, "a string", argument=True))
     data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
     return load_design_text(data, source)
-
-
-def _tf_table(value, name: str) -> dict:
-    if isinstance(value, dict):
-        return value
-    tf = as_tf(value, name)
-    return {"num": list(tf.num), "den": list(tf.den)}
-
-
-def _is_system(value) -> bool:
-    return isinstance(value, TF) or (type(value).__module__ or "").split(".")[0] == "control"
-
-
-def _tables_from_systems(value, path: str):
-    """The section with every transfer-function object in it written as its ``{num, den}`` table.
-
-    A ``control.TransferFunction``, ``control.StateSpace`` or :class:`~codegen.lti.TF` may stand
-    wherever a design file has a transfer-function table: ``qft.plant`` (a plant without
-    uncertain parameters), ``qft.sensor``, a spec's ``weight``, the tracking bounds, ...
-    """
-    if _is_system(value):
-        return _tf_table(value, path)
-    if isinstance(value, dict):
-        return {k: _tables_from_systems(v, f"{path}.{k}") for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_tables_from_systems(v, f"{path}[{i}]") for i, v in enumerate(value)]
-    return value
-
-
-def _document_text(base: Design | None, name: str | None, description: str | None, sections: dict) -> str:
-    document = copy.deepcopy(base.document) if base is not None else {}
-    document.setdefault("design", {})
-    if name is not None:
-        document["design"]["name"] = name
-    if description is not None:
-        document["design"]["description"] = description
-    for key, value in sections.items():
-        if value is None:
-            document.pop(key, None)
-        elif key in ("controller", "prefilter"):
-            document[key] = _tf_table(value, key)
-        elif isinstance(value, dict):
-            document[key] = _tables_from_systems(copy.deepcopy(value), key)
-        else:
-            raise DesignError(Problem(key, value, "a table (dict) of design-file keys", argument=True))
-    try:
-        return document_to_toml(document)
-    except TypeError as exc:
-        raise DesignError(Problem("sections", str(exc), "numbers, strings, booleans, lists and tables",
-                                  argument=True)) from None
 
 
 def make_design(name: str | None = None, *, base: Design | None = None, description: str | None = None,
@@ -150,13 +121,8 @@ def make_design(name: str | None = None, *, base: Design | None = None, descript
     >>> d.name, d.controller.order
     ('crane_b', 2)
     """
-    try:
-        text = _document_text(base, name, description, sections)
-    except RecursionError:
-        raise DesignError(Problem("sections", "tables or lists nested too deeply", "a design document's few levels "
-                                  "of tables", argument=True)) from None
-    # not the base file's name: the generated C's provenance must not claim that file's hash
-    return design_from_text(text, source="<python>")
+    # the source is not the base file's name: the generated C's provenance must not claim that file's hash
+    return revise(base, name=name, description=description, sections=sections)
 
 
 def with_controller(design: Design, controller=None, prefilter=None) -> Design:
@@ -168,6 +134,7 @@ def with_controller(design: Design, controller=None, prefilter=None) -> Design:
     controller, prefilter : control.TransferFunction, control.StateSpace, TF or (num, den), optional
         None keeps the design's own.
     """
+    _design(design)
     sections = {}
     if controller is not None:
         sections["controller"] = controller
@@ -178,12 +145,19 @@ def with_controller(design: Design, controller=None, prefilter=None) -> Design:
 
 def design_text(design: Design) -> str:
     """The design as design-file text (TOML), comments dropped; :func:`design_from_text` reads it back."""
-    return document_to_toml(design.document)
+    return document_to_toml(_design(design).document)
 
 
 # ------------------------------------------------------------------ design stages
+def _design(design, name: str = "design") -> Design:
+    if not isinstance(design, Design):
+        raise DesignError(Problem(name, design, "a codegen.Design (codegen.load_design, make_design, ...)",
+                                  argument=True))
+    return design
+
+
 def _need(design: Design, section: str, what: str):
-    value = getattr(design, section)
+    value = getattr(_design(design), section)
     if value is None:
         raise DesignError(Problem(section, Problem.MISSING, f"a [{section}] table ({what})"))
     return value
@@ -207,7 +181,10 @@ def synthesize(design: Design, *, seed: int | None = None):
     """
     from codegen.qft import synthesize as _synthesize
 
-    return _synthesize(_need(design, "qft", "the QFT problem to synthesize for"), seed=seed)
+    problem = _need(design, "qft", "the QFT problem to synthesize for")
+    if seed is not None and not (_whole(seed) and 0 <= int(seed) < 2**32):
+        raise DesignError(Problem("seed", seed, "a whole number from 0 to 2**32 - 1", argument=True))
+    return _synthesize(problem, seed=None if seed is None else int(seed))
 
 
 def check_qft(design: Design, controller=None, prefilter=None):
@@ -273,12 +250,35 @@ def write_files(files: dict[str, bytes], folder, *, force: bool = False) -> bool
     """
     from codegen.emit.writer import MANIFEST, write_tree
 
-    return write_tree(Path(folder), {k: v for k, v in files.items() if k != MANIFEST}, force=force)
+    if not (isinstance(files, dict) and all(isinstance(k, str) and isinstance(v, bytes) for k, v in files.items())):
+        raise DesignError(Problem("files", _kind(files), "{file name: bytes} (what codegen.generate returns)",
+                                  argument=True))
+    bad = [k for k in files if not _plain_name(k)]
+    if bad:
+        raise DesignError(Problem("files", bad[0], "plain relative file names (no '..', no absolute path)",
+                                  argument=True))
+    return write_tree(_path(folder, "folder"), {k: v for k, v in files.items() if k != MANIFEST}, force=force)
+
+
+def _kind(value) -> str:
+    return f"a {type(value).__name__}"
+
+
+def _plain_name(name: str) -> bool:
+    parts = name.split("/")
+    return bool(name) and not name.startswith("/") and "\\" not in name and "\0" not in name and all(
+        p not in ("", ".", "..") for p in parts)
+
+
+def _path(value, name: str) -> Path:
+    if not isinstance(value, (str, os.PathLike)) or value == "":
+        raise DesignError(Problem(name, value, "a folder path (str or os.PathLike)", argument=True))
+    return Path(value)
 
 
 def build(design: Design, target: str, out="generated", *, force: bool = False) -> Path:
     """Generate and write ``out/<design>/<target>/``; returns the folder."""
-    folder = Path(out) / design.name / numeric_target(target, "target").name
+    folder = _path(out, "out") / _design(design).name / numeric_target(target, "target").name
     write_files(generate(design, target), folder, force=force)
     return folder
 
@@ -336,8 +336,11 @@ def verify(design: Design, target: str, *, duration_s: float = 60.0, on: str = "
         Called with each run's comparison as it finishes.
     """
     t = numeric_target(target, "target")
+    _design(design)
     problems = []
-    if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and 0 < duration_s <= 3600):
+    if progress is not None and not callable(progress):
+        problems.append(Problem("progress", progress, "a function of one argument, or None", argument=True))
+    if not (_finite(duration_s) and 0 < duration_s <= 3600):
         problems.append(Problem("duration_s", duration_s, "a number > 0 and <= 3600 (s)", argument=True))
     if on not in ("host", "qemu"):
         problems.append(Problem("on", on, "'host' or 'qemu'", argument=True))
@@ -417,7 +420,10 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
     from firmware_sim.scenarios import make_scenario
 
     t = numeric_target(target, "target")
+    _design(design)
     problems = []
+    if not _is_bool(shaper):
+        problems.append(Problem("shaper", shaper, "True or False", argument=True))
     if scenario not in SCENARIOS:
         problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}", argument=True))
     if controller not in KINDS:
@@ -451,8 +457,18 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
                      variant=variant)
 
 
-def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+def _finite(v: object) -> bool:
+    """A real number (numpy's too), not a bool, finite."""
+    return isinstance(v, numbers.Real) and not _is_bool(v) and math.isfinite(float(v))
+
+
+def _whole(v: object) -> bool:
+    """An integer (numpy's too), not a bool."""
+    return isinstance(v, numbers.Integral) and not _is_bool(v)
+
+
+def _is_bool(v: object) -> bool:
+    return isinstance(v, bool)
 
 
 def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:
@@ -466,8 +482,6 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
     plot_dir : path, optional
         QFT: write the Nichols charts, closed-loop checks and time responses (PNG) into this folder.
     """
-    import os
-
     from codegen.review import design_report as _design_report
 
     problems = []
@@ -475,7 +489,10 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
         problems.append(Problem("loop_shape", loop_shape, "'file' or 'auto'", argument=True))
     elif loop_shape == "auto" and design.qft is None:
         problems.append(Problem("loop_shape", "auto", "a design with a [qft] table", argument=True))
-    if plot_dir is not None:
+    _design(design)
+    if plot_dir is not None and not isinstance(plot_dir, (str, os.PathLike)):
+        problems.append(Problem("plot_dir", plot_dir, "a folder path (str or os.PathLike)", argument=True))
+    elif plot_dir is not None:
         if design.qft is None:
             problems.append(Problem("plot_dir", str(plot_dir), "a design with a [qft] table", argument=True))
         elif os.path.exists(plot_dir) and not os.path.isdir(plot_dir):

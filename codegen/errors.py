@@ -51,7 +51,7 @@ class Problem:
 
 
 def _short_repr(value: object, limit: int = 60) -> str:
-    text = repr(value)
+    text = " ".join(repr(value).split())     # one line, whatever the object's repr spans
     if len(text) > limit:
         text = text[: limit - 3] + "..."
     return text

@@ -245,7 +245,7 @@ def test_an_unexpected_os_error_is_still_one_line(capsys, monkeypatch):
     def boom(*a, **k):
         raise PermissionError(13, "Permission denied", "/some/where")
 
-    monkeypatch.setattr("codegen.design.load_design", boom)     # the command imports it when it runs
+    monkeypatch.setattr("codegen.api.load_design", boom)     # every command loads its design through the API
     status, _, err = _cli(capsys, "design")
     assert status == 2 and _one_line(err) == ("codegen design: /some/where: got EACCES (Permission denied), expected "
                                               "a file-system operation that succeeds")

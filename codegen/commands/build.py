@@ -55,16 +55,16 @@ def _folders(args, design) -> tuple[Path, dict[str, Path]]:
 
 
 def run(args, out) -> int:
-    from codegen.design import load_design
-    from codegen.emit.render import generate
-    from codegen.emit.writer import check_destination, write_tree
+    from codegen import api
+    from codegen.emit.writer import MANIFEST, check_destination, write_tree
 
     require_folder_path(args.out, "--out")
-    design = load_design(args.design)
+    design = api.load_design(args.design)
     folder, machine_folders = _folders(args, design)
     for f in (folder, *machine_folders.values()):   # refuse a foreign or unwritable folder before any work
         check_destination(f, force=args.force, option="--out")
-    files = generate(design, args.target)     # everything is computed before anything is written
+    # everything is computed before anything is written; the writer adds the manifest itself
+    files = {k: v for k, v in api.generate(design, args.target).items() if k != MANIFEST}
     extra = _baremetal_files(design, args.target, files) if args.baremetal else {}
     changed = write_tree(folder, files, force=args.force, option="--out")
     print(f"{folder}: {len(files)} files {'written' if changed else 'unchanged'}")

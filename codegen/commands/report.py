@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args, out) -> int:
-    from codegen.design import load_design
+    from codegen.api import load_design
     from codegen.report import ReportOptions, build_report, check_out_dir, validate, write_report
 
     t0 = time.perf_counter()

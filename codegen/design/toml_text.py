@@ -29,18 +29,19 @@ def _string(s: str) -> str:
 
 
 def _value(v) -> str:
-    if isinstance(v, bool):
+    # exact types: a subclass's repr (numpy's ``np.float64(0.25)``) is not TOML
+    if type(v) is bool:
         return "true" if v else "false"
-    if isinstance(v, int):
+    if type(v) is int:
         return str(v)
-    if isinstance(v, float):
+    if type(v) is float:
         if math.isnan(v):
             return "nan"
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
         return repr(v)
-    if isinstance(v, str):
-        return _string(v)
+    if type(v) is str:
+        return _string(str(v))
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     if isinstance(v, dict):

@@ -57,13 +57,16 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
                    "sha256": design.sha256, "generator_version": __version__},
     }
     if design.qft is not None:
-        from codegen.qft.report import qft_section
+        from codegen.qft.report import analyze_qft
 
-        report["qft"] = qft_section(design, loop_shape=loop_shape, plot_dir=plot_dir)
+        analysis = analyze_qft(design, loop_shape)
+        report["qft"] = dict(analysis.section)
+        if plot_dir is not None:
+            report["qft"]["plots"] = analysis.write_plots(plot_dir)
         if report["qft"]["loop_shape"] == "auto" and design.plant is not None:
-            # The synthesized G and F drive every later stage: modes, shaper, discretization.
-            design = with_controller(design, TF.from_dict(report["qft"]["controller"]),
-                                     TF.from_dict(report["qft"]["prefilter"]))
+            # The synthesized G and F drive every later stage: modes, shaper, discretization; they
+            # are checked like a file's (loop stability, sampled-loop representability, ...).
+            design = with_controller(design, analysis.check.G, analysis.check.F)
     if design.controller is not None:
         auto = report.get("qft", {}).get("loop_shape") == "auto"
         # "qft synthesis": --loop-shape auto's pair, or the file's source = "synthesized" (resolved as it loaded)
@@ -93,10 +96,10 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
 
 
 def with_controller(design: Design, controller: TF, prefilter: TF) -> Design:
-    """The same design with another G and F (the QFT synthesis's)."""
-    from dataclasses import replace
+    """The same design with another G and F (the QFT synthesis's), validated like a design file's."""
+    from codegen.design.revise import revise
 
-    return replace(design, controller=controller, prefilter=prefilter)
+    return revise(design, sections={"controller": controller, "prefilter": prefilter}, source=design.source)
 
 
 def discrete_section(design: Design) -> dict:
