@@ -5,6 +5,7 @@ Issue 12, item 2. Run on every shipped design where the step applies.
 
 from __future__ import annotations
 
+import ast
 import re
 import subprocess
 import sys
@@ -105,6 +106,10 @@ def test_python_control_objects_in_and_out():
     a = codegen.check_qft(base, G, F)
     b = codegen.check_qft(base)
     assert a.meets() == b.meets()
+    # ... and checks the G it is given, not the design's: a plain lag fails where the paper's G meets
+    worse = codegen.check_qft(base, control.tf([1000.0], [1.0, 10.0]), F)
+    assert b.meets_all and not worse.meets_all
+    np.testing.assert_allclose(worse.G.num, [1000.0])
     assert a.worst_case_db() == pytest.approx(b.worst_case_db(), rel=1e-9, abs=1e-9)
 
 
@@ -139,17 +144,50 @@ def test_errors_name_arguments_not_flags():
         assert not any("--" in line.split(":")[0] for line in _lines(exc))
 
 
+FLAG = re.compile(r"(?<![\w-])--(target|design|out|force|duration|amplitude|samples|workers|seed|plot|loop-shape|on"
+                  r"|opt|json|baremetal|verify-duration|scenario|shaper|controller|variant)\b")
+SHOWN_COMMAND = re.compile(r"codegen (design|simulate|build|verify|check|report)\b")
+
+
+def _flag_strings(source: str) -> list[tuple[int, str]]:
+    """String constants (docstrings aside) that name a command-line flag, except a command line shown whole."""
+    tree = ast.parse(source)
+    docs = {id(n.body[0].value) for n in ast.walk(tree)
+            if isinstance(n, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and n.body
+            and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.JoinedStr) and SHOWN_COMMAND.search(ast.unparse(node)):
+            docs.update(id(v) for v in ast.walk(node))      # an f-string that shows a whole command line
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs
+                and FLAG.search(node.value) and not SHOWN_COMMAND.search(node.value)):
+            out.append((node.lineno, node.value))
+    return out
+
+
+def test_flag_finder_finds_flags_anywhere_in_a_message():
+    code = ('def f(x):\n    """Docs may say --target."""\n    raise ValueError(f"{x}: use --target instead")\n'
+            'p = Problem("--samples", 1, "x")\nq = DesignError.single("a", 1, "see --out")\n'
+            'ok = "run `codegen build --target q31`"\n')
+    assert sorted(line for line, _ in _flag_strings(code)) == [3, 4, 5]
+
+
 def test_no_library_message_names_a_flag():
-    """Outside the CLI (cli.py, commands/), no Problem or BuildError text starts with a ``--flag``."""
-    pattern = re.compile(r"""(Problem\(\s*f?["']--|Error\(\s*f?["']--[a-z-]+:)""")
+    """Outside the CLI (cli.py, commands/) no string names a ``--flag``: library errors name arguments.
+
+    What is let through: the writer's ``option`` hint (the caller names its own flag) and text that
+    shows a whole command line (the report page's "reproduce with `codegen report ...`")."""
+    allowed = {("codegen/emit/writer.py", "--force"),                 # the option hint: hint = "--force" if option
+               ("codegen/report/html_sections.py", " --design ")}      # the report page's regenerate command
     hits = []
     for path in sorted((ROOT / "codegen").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         if rel == "codegen/cli.py" or rel.startswith("codegen/commands/"):
             continue
-        for i, line in enumerate(path.read_text().splitlines(), 1):
-            if pattern.search(line):
-                hits.append(f"{rel}:{i}: {line.strip()}")
+        for line, text in _flag_strings(path.read_text()):
+            if (rel, text) not in allowed:
+                hits.append(f"{rel}:{line}: {text!r}")
     assert not hits, "\n".join(hits)
 
 

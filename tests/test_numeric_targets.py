@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
@@ -53,15 +54,39 @@ def test_family_filter():
         numeric_target("float32", "target", family="fixed")
 
 
+NAMES = set(TARGET_NAMES)
+
+
+def _dispatches(tree: ast.AST) -> list[tuple[int, str]]:
+    """Target names spelled as data to dispatch on: a set, list, tuple or dict of two or more of them,
+    or a comparison with one (``target == "float32"``, ``t in ("q31", "q15")``)."""
+    def names(nodes) -> list[str]:
+        return [n.value for n in nodes if isinstance(n, ast.Constant) and n.value in NAMES]
+
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Set, ast.List, ast.Tuple)) and len(names(node.elts)) >= 2:
+            out.append((node.lineno, "a collection of target names"))
+        elif isinstance(node, ast.Dict) and len(names([k for k in node.keys if k is not None])) >= 2:
+            out.append((node.lineno, "a table keyed by target names"))
+        elif isinstance(node, ast.Compare) and names([node.left, *node.comparators]):
+            out.append((node.lineno, "a comparison with a target name"))
+    return out
+
+
+def test_dispatch_finder_finds_the_forms():
+    code = ('a = t in ("q31", "q15")\nb = t in {"q31", "q15"}\nc = ["float32", "float64"]\nd = t == "float32"\n'
+            'e = {"float32": 1, "float64": 2}\nf = "q31", "q15"\ng = t == other\nh = ("q31",)\n')
+    assert sorted(line for line, _ in _dispatches(ast.parse(code))) == [1, 2, 3, 4, 5, 6]
+
+
 def test_no_scattered_target_dispatch():
-    """No module outside the registry spells the target names as a set to dispatch on."""
-    pattern = re.compile(r"""\(\s*["'](?:q31|q15|float32|float64)["']\s*,\s*["'](?:q31|q15|float32|float64)["']""")
+    """No module outside the registry spells target names as data to dispatch on."""
     hits = []
     for path in sorted((ROOT / "codegen").rglob("*.py")):
         # the registry itself, and the part table's data column of what each core can run
         if path.relative_to(ROOT).as_posix() in ("codegen/numeric.py", "codegen/targets/machines.py"):
             continue
-        for i, line in enumerate(path.read_text().splitlines(), 1):
-            if pattern.search(line) and not line.lstrip().startswith("#"):
-                hits.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()}")
+        for line, what in _dispatches(ast.parse(path.read_text())):
+            hits.append(f"{path.relative_to(ROOT)}:{line}: {what}")
     assert not hits, "\n".join(hits)

@@ -35,7 +35,6 @@ LAYERS: list[tuple[str, ...]] = [
     ("codegen.emit",),                                    # C text
     ("codegen.targets",),                                 # toolchains and Cortex-M parts (no design)
     ("codegen.proof",),                                  # C compiled and proved against the references
-    ("codegen.synthesis",),                               # the QFT engine's G and F for a design (cached)
     ("codegen.review", "codegen.report"),                # what `design --json` and `report` print
     ("codegen.api",),                                     # the Python API
     ("codegen.commands",),                                # the CLI's sub-commands
@@ -101,6 +100,8 @@ def test_every_unit_has_a_layer():
     units = {unit_of(m) for m in MODULES}
     missing = sorted(units - set(RANK))
     assert not missing, f"units without a layer in tests/test_package_graph.py: {missing}"
+    stale = sorted(set(RANK) - units)
+    assert not stale, f"layers name units that do not exist: {stale}"
 
 
 def test_imports_only_go_down():
@@ -147,10 +148,9 @@ def test_module_graph_is_acyclic():
     graph: dict[str, set[str]] = {}
     for module, path in MODULES.items():
         for target, _ in _imports(path):
-            if target in MODULES and target != module and not module.startswith(target + "."):
+            if target in MODULES and target != module:
                 graph.setdefault(module, set()).add(target)
-    # a package's __init__ re-exports its modules; the modules importing the package back is the
-    # usual python pattern only when they import a sibling through it, which is a cycle too
+    # a sub-module importing its own package is a cycle too when the package's __init__ imports it
     cyc = _cycle(graph)
     assert cyc is None, " -> ".join(cyc)
 

@@ -235,9 +235,10 @@ def _refuse_links(folder: Path, shown: str, rels, option: str | None) -> None:
     for rel in sorted(rels):
         bad = _through_link(folder, rel)
         if bad is not None:
+            force = "--force" if option else "force=True"
             raise _refuse(f"{shown}/{bad}", "a symbolic link or a file",
                           "a real folder (codegen never writes or removes through a symbolic link, "
-                          "not even with --force)", option)
+                          f"not even with {force})", option)
 
 
 def check_destination(folder: str | Path, *, force: bool = False, option: str | None = None) -> None:

@@ -30,6 +30,7 @@ from codegen.emit.render import generate, render_context
 from codegen.emit.writer import write_tree
 from codegen.numeric import numeric_target
 from codegen.reference import FixedReference, reference_for
+from codegen.reference.float_ref import SCALARS
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
@@ -122,8 +123,9 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
                  start_count=start)
     # The reference in the record is the value the target's type holds (what its C receives).
     t = numeric_target(target, "target")
-    if t.name == "float32":
-        records = [(k, c, float(np.float32(r))) for k, c, r in records]
+    if t.ieee is not None:
+        scalar = SCALARS[t.ieee]
+        records = [(k, c, float(scalar(r))) for k, c, r in records]
     elif t.fixed:
         from codegen.fixed.interface import reference_code
         from codegen.tables.fixed import fixed_tables

@@ -62,9 +62,9 @@ def bit_view(values: np.ndarray, target: str) -> np.ndarray:
     (|integer| < 2^53), so its binary64 bit pattern is an injective view of the integer.
     """
     t = numeric_target(target, "target")
-    if t.name == "float32":
+    if t.ieee == "binary32":
         return np.asarray(values, dtype=np.float64).astype(np.float32).view(np.uint32)
-    # float64, and the fixed-point forces (exact in binary64)
+    # binary64, and the fixed-point forces (exact in binary64)
     return np.asarray(values, dtype=np.float64).view(np.uint64)
 
 

@@ -32,12 +32,16 @@ import math
 
 import numpy as np
 
+from codegen.numeric import NUMERIC_TARGETS
 from codegen.tables import STATUS_BITS, ControllerTables
 
-__all__ = ["FloatReference", "TYPES"]
+__all__ = ["FloatReference", "TYPES", "SCALARS"]
 
-# The scalar type of each float target: arithmetic on np.float32 rounds to float32 like the C.
-TYPES: dict[str, type] = {"float32": np.float32, "float64": float}
+# The Python scalar whose arithmetic rounds like the C's, per IEEE 754 format: np.float32 for
+# binary32, Python's float for binary64.
+SCALARS: dict[str, type] = {"binary32": np.float32, "binary64": float}
+# ... and per float target of the registry.
+TYPES: dict[str, type] = {t.name: SCALARS[t.ieee] for t in NUMERIC_TARGETS.values() if t.ieee is not None}
 
 _SAT = STATUS_BITS["FORCE_SATURATED"]
 _REJ = STATUS_BITS["REFERENCE_REJECTED"]
