@@ -447,7 +447,7 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
         problems.append(Problem("plant", Problem.MISSING,
                                 "a [plant] and a [controller] table (simulate needs a plant)"))
     if shaper and design.shaper is None:
-        problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (needed by shaper=True)"))
+        problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (to shape the reference)"))
     if problems:
         raise DesignError(problems)
     sim = design.simulation

@@ -62,11 +62,10 @@ def _cli_lines(exc: DesignError | BuildError, options: dict[str, str]) -> list[s
     """The error's lines, its argument problems under the command line's names for them."""
     from dataclasses import replace
 
-    problems = getattr(exc, "problems", None)
-    if not problems:
+    if not isinstance(exc, DesignError):
         return exc.lines()
     return [replace(p, path=options[p.path]).line() if p.argument and p.path in options else p.line()
-            for p in problems]
+            for p in exc.problems]
 
 
 def _print_json(obj) -> None:

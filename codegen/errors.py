@@ -90,10 +90,8 @@ class BuildError(ValueError):
     a signal. The message is one line naming the field and the numbers.
     """
 
-    problems: list[Problem] | None = None   # set when the error is about a function argument
-
     def lines(self) -> list[str]:
-        return [p.line() for p in self.problems] if self.problems else [str(self)]
+        return [str(self)]
 
 
 class ToolchainError(RuntimeError):

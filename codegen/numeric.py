@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from codegen.errors import BuildError, Problem
+from codegen.errors import DesignError, Problem
 
 __all__ = ["NumericTarget", "NUMERIC_TARGETS", "TARGET_NAMES", "FLOAT_TARGET_NAMES", "FIXED_TARGET_NAMES",
            "numeric_target", "UnknownTarget"]
@@ -124,13 +124,12 @@ FLOAT_TARGET_NAMES: tuple[str, ...] = tuple(n for n, t in NUMERIC_TARGETS.items(
 FIXED_TARGET_NAMES: tuple[str, ...] = tuple(n for n, t in NUMERIC_TARGETS.items() if t.fixed)
 
 
-class UnknownTarget(BuildError):
-    """A target name that is not in the registry (``field`` names the argument or design field)."""
+class UnknownTarget(DesignError):
+    """A target name that is not in the registry (``field`` names the argument)."""
 
     def __init__(self, field: str, value, expected: tuple[str, ...]):
         self.field, self.value, self.expected = field, value, expected
-        self.problems = [Problem(field, value, f"one of {', '.join(expected)}", argument=True)]
-        super().__init__(self.problems[0].line())
+        super().__init__(Problem(field, value, f"one of {', '.join(expected)}", argument=True))
 
 
 def numeric_target(name: str | NumericTarget, field: str = "target", family: str | None = None) -> NumericTarget:
@@ -147,7 +146,7 @@ def numeric_target(name: str | NumericTarget, field: str = "target", family: str
     Raises
     ------
     UnknownTarget
-        ``field: got 'x', expected one of ...`` (a :class:`~codegen.errors.BuildError`, so a
+        ``field: got 'x', expected one of ...`` (a :class:`~codegen.errors.DesignError`, so a
         :class:`ValueError`).
     """
     target: NumericTarget | None

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from codegen import targets
-from codegen.errors import BuildError
+from codegen.errors import DesignError
 from codegen.numeric import FIXED_TARGET_NAMES, FLOAT_TARGET_NAMES, NUMERIC_TARGETS, TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
 
@@ -43,14 +43,14 @@ def test_generated_files_follow_the_registry():
 
 @pytest.mark.parametrize("bad", ["q7", "", None, 31, "FLOAT32"])
 def test_unknown_names_are_one_field_line(bad):
-    with pytest.raises(BuildError) as exc:
+    with pytest.raises(DesignError) as exc:
         numeric_target(bad, "target")
     assert exc.value.lines() == [f"target: got {bad!r}, expected one of {', '.join(TARGET_NAMES)}"]
 
 
 def test_family_filter():
     assert numeric_target("q15", family="fixed").word_bits == 16
-    with pytest.raises(BuildError, match="expected one of q31, q15"):
+    with pytest.raises(DesignError, match="expected one of q31, q15"):
         numeric_target("float32", "target", family="fixed")
 
 

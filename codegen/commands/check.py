@@ -83,7 +83,9 @@ def run(args, out) -> int:
     root = Path(args.out)
     stale = 0
     summary = []
+    stale_designs: list[str] = []
     for design in _designs(args.design, root):
+        stale_before = stale
         folders = {t: root / design.name / t for t in TARGETS}
         have = {t: read_tree(folders[t], option="--out") for t in TARGETS}
         committed = next((have[t][RECORD_FILE] for t in TARGETS if RECORD_FILE in have[t]), None)
@@ -103,9 +105,12 @@ def run(args, out) -> int:
             stale += _diff(folders[target], want, have[target])
             built.append(target)
         summary.append((design.name, built))
+        if stale > stale_before:
+            src = design.source
+            stale_designs.append(src[1:-1] if src.startswith("<builtin:") and src.endswith(">") else src)
     if stale:
-        print(f"{args.out}/ is stale: {stale} file(s); run `codegen build --target T --out {args.out}` for each "
-              f"target and commit")
+        builds = "; ".join(f"`codegen build --design {d} --target T --out {args.out}`" for d in stale_designs)
+        print(f"{args.out}/ is stale: {stale} file(s); run {builds} for each target and commit")
         return 1
     if len(summary) == 1:
         print(f"{args.out}/ is up to date ({', '.join(summary[0][1])})")

@@ -46,12 +46,19 @@ def run(args, out) -> int:
 
     design = api.load_design(args.design)
     opts = tuple(args.opt or ("-O2", "-Os"))
-    if not args.json:
-        where = ("generated C against the Python reference, closed loop" if args.on == "host" else
-                 "the closed-loop runs' controller inputs replayed on the emulated parts and their host twins")
-        print(f"{design.name} {args.target}: {where}, {args.duration:g} s per run")
-    progress = None if args.json else (_print_host_run if args.on == "host" else _print_part_run)
-    result = api.verify(design, args.target, duration_s=args.duration, on=args.on, opts=opts, progress=progress)
+    where = ("generated C against the Python reference, closed loop" if args.on == "host" else
+             "the closed-loop runs' controller inputs replayed on the emulated parts and their host twins")
+    printer = _print_host_run if args.on == "host" else _print_part_run
+    started: list[bool] = []
+
+    def progress(run) -> None:
+        if not started:         # the header only once the arguments passed: nothing is printed for a refusal
+            started.append(True)
+            print(f"{design.name} {args.target}: {where}, {args.duration:g} s per run")
+        printer(run)
+
+    result = api.verify(design, args.target, duration_s=args.duration, on=args.on, opts=opts,
+                        progress=None if args.json else progress)
     if args.json:
         out(result.to_dict())
     else:

@@ -58,8 +58,14 @@ __all__ = ["SynthesisRecord", "resolve_sources", "record_key", "parse_record", "
            "provenance_lines", "RECORD_FORMAT", "RECORD_FILE"]
 
 def record_key(design: Design) -> str:
-    """SHA-256 (hex) of the design file's SHA-256 and the generator version: the cache key."""
-    return hashlib.sha256(f"{RECORD_FORMAT}\0{design.sha256}\0{__version__}".encode()).hexdigest()
+    """SHA-256 (hex) of the design file's SHA-256, the generator version and the QFT engine's version.
+
+    The engine's version (:data:`codegen.qft.synthesis.ENGINE_VERSION`) makes a record computed by an
+    older synthesis a cache miss (and a committed one stale for ``codegen check``)."""
+    from codegen.qft.synthesis import ENGINE_VERSION
+
+    return hashlib.sha256(f"{RECORD_FORMAT}\0{design.sha256}\0{__version__}\0qft-engine-{ENGINE_VERSION}"
+                          .encode()).hexdigest()
 
 
 def _json(value):

@@ -217,9 +217,10 @@ def qft_section(design, loop_shape: str = "file", plot_dir=None) -> dict:
     return section
 
 
-def qft_text(section: dict) -> list[str]:
-    """Lines of the human-readable QFT summary."""
-    lines = [f"QFT ({section['loop_shape']}): G num {section['controller']['num']} den {section['controller']['den']}",
+def qft_text(section: dict, source: str | None = None) -> list[str]:
+    """Lines of the human-readable QFT summary; ``source`` says where G came from (default: ``loop_shape``)."""
+    label = source or section["loop_shape"]
+    lines = [f"QFT ({label}): G num {section['controller']['num']} den {section['controller']['den']}",
              f"  F num {section['prefilter']['num']} den {section['prefilter']['den']}"]
     for name, c in section["checks"].items():
         band = c["band_rad_s"]

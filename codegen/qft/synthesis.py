@@ -37,7 +37,11 @@ from codegen.qft.prefilter import PrefilterResult, design_prefilter
 from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
 
-__all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError"]
+__all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION"]
+
+# Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
+# and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
+ENGINE_VERSION = 1
 
 _UNSTABLE_PENALTY = 100.0
 _INFEASIBLE_PENALTY = 200.0

@@ -143,7 +143,7 @@ def format_text(report: dict) -> str:
     if "qft" in report:
         from codegen.qft.report import qft_text
 
-        lines += qft_text(report["qft"])
+        lines += qft_text(report["qft"], report.get("controller_source"))
     if "shaper" in report:
         from codegen.shaper.report import format_shaper_text
 
