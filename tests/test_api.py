@@ -179,7 +179,8 @@ def test_no_library_message_names_a_flag():
     What is let through: the writer's ``option`` hint (the caller names its own flag) and text that
     shows a whole command line (the report page's "reproduce with `codegen report ...`")."""
     allowed = {("codegen/emit/writer.py", "--force"),                 # the option hint: hint = "--force" if option
-               ("codegen/report/html_sections.py", " --design ")}      # the report page's regenerate command
+               ("codegen/report/html_sections.py", " --design "),      # the report page's regenerate command
+               ("codegen/emit/ctext.py", "--design ")}                 # the header's rebuild command
     hits = []
     for path in sorted((ROOT / "codegen").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()

@@ -310,17 +310,22 @@ def _items(values) -> str:
 
 
 def provenance_lines(design: Design) -> list[str]:
-    """What the generated header says about a synthesized G or F (empty when both come from the file)."""
-    if design.synthesis is None:
-        return []
+    """What the generated header says about where G and F come from."""
+    s = design.synthesis.settings if design.synthesis is not None else {}
     lines = []
-    s = design.synthesis.settings
     if "controller" in s:
         st = s["controller"]["structure"]
         lines.append(f"controller: synthesized by QFT loop shaping (seed {s['controller']['seed']}; structure: gain "
                      f"{_item(st['gain'])}, zeros {_items(st['zeros'])}, poles {_items(st['poles'])}"
                      f"{', an integrator' if st['integrator'] else ''})")
+    else:
+        lines.append("controller: G(s) from the design file's [controller] table")
     if "prefilter" in s:
         lines.append(f"prefilter: synthesized by QFT prefilter design (seed {s['prefilter']['seed']})")
-    lines.append(f"({RECORD_FILE} in this folder holds the synthesis result, key {design.synthesis.key[:16]})")
+    elif "prefilter" in design.document:
+        lines.append("prefilter: F(s) from the design file's [prefilter] table")
+    else:
+        lines.append("prefilter: F(s) = 1 (the design file has no [prefilter] table)")
+    if design.synthesis is not None:
+        lines.append(f"({RECORD_FILE} in this folder holds the synthesis result, key {design.synthesis.key[:16]})")
     return lines

@@ -106,10 +106,21 @@ def source_label(source: str) -> str:
     return PurePosixPath(source).name or source
 
 
-def source_context(design) -> dict:
-    """``{"source_lines": [...]}``: the header's provenance of a synthesized G or F, escaped; ``{}`` when both
-    come from the design file (so the context, and the files, of such a design are what they always were)."""
+def source_context(design, target: str) -> dict:
+    """The header's provenance lines, escaped for a comment.
+
+    ``source_lines``: where G and F come from (the design file, or the QFT engine with its seed);
+    ``build_command``: the command that rebuilds these files (``--design`` named unless it is the default).
+    """
+    from codegen.design import BUILTIN_DEFAULT
     from codegen.design.synthesized import provenance_lines
 
-    lines = provenance_lines(design)
-    return {"source_lines": [comment_text(line) for line in lines]} if lines else {}
+    label = source_label(design.source)
+    if label == f"<builtin:{BUILTIN_DEFAULT}>":
+        option = ""
+    elif label.startswith("<builtin:"):
+        option = f"--design {label[1:-1]} "
+    else:
+        option = f"--design {label} "
+    return {"source_lines": [comment_text(line) for line in provenance_lines(design)],
+            "build_command": comment_text(f"codegen build {option}--target {target}")}

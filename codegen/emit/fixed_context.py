@@ -172,7 +172,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
     feedback = "with first-order error feedback (the residue r carries)" if ft.spec.error_feedback \
         else "rounded half up (no error feedback)"
     ctx = {
-        **source_context(design),
+        **source_context(design, t.name),
         "family": t.family, "prefix": prefix, "sfx": sfx, "target": t.name, "dtype": d, "acc_type": t.acc_t,
         "word_bits": t.word_bits, "acc_bits": t.acc_bits,
         "macro": macro, "guard": f"{macro}_H",

@@ -107,7 +107,7 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
     files = {"h": f"{prefix}_{sfx}.h", "c": f"{prefix}_{sfx}.c"}
     c_files = [files["c"], "cg_encoder.c", spec.runtime]
     return {
-        **source_context(design),
+        **source_context(design, target),
         "prefix": prefix, "sfx": sfx, "ctype": ctype, "target": target, "ieee": spec.ieee,
         "macro": f"{prefix}_{sfx}".upper(), "guard": f"{prefix}_{sfx}_H".upper(),
         "file_h": files["h"], "file_c": files["c"], "c_files": c_files,
