@@ -22,7 +22,8 @@ PACKAGES = ("codegen", "firmware_sim")
 # pairs in SAME_LAYER_EDGES.
 LAYERS: list[tuple[str, ...]] = [
     # foundations: no knowledge of plants, design files or C
-    ("codegen.version", "codegen.errors", "codegen.jsonsafe", "codegen.expr", "codegen.resources"),
+    ("codegen.version", "codegen.errors", "codegen.jsonsafe", "codegen.expr", "codegen.resources",
+     "codegen.fileio"),
     ("codegen.fsfaults", "codegen.lti", "codegen.numeric"),
     ("codegen.uncertain", "codegen.discrete"),
     ("codegen.cbuild",),

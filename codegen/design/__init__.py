@@ -21,6 +21,7 @@ from pathlib import Path
 from codegen.design.schema import (ActuatorSpec, Design, EncoderSpec, LimitsSpec, PayloadSpec, PlantSpec, SamplingSpec,
                                    SimulationSpec, parse_design)
 from codegen.errors import DesignError, Problem
+from codegen.fileio import read_at_most
 from codegen.fsfaults import fs_problem
 
 __all__ = ["load_design", "load_design_text", "builtin_design_names", "Design", "PlantSpec", "PayloadSpec",
@@ -140,17 +141,11 @@ def _read_design_file(path: Path) -> bytes:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             raise _not_regular(path, st.st_mode)
-        chunks, size = [], 0
-        while size <= MAX_DESIGN_BYTES:
-            chunk = os.read(fd, MAX_DESIGN_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
+        data = read_at_most(fd, MAX_DESIGN_BYTES)
     except OSError as exc:
         raise unreadable(exc) from None
     finally:
         os.close(fd)
-    if size > MAX_DESIGN_BYTES:
+    if data is None:
         raise DesignError(fs_problem(path, "more bytes than when it was opened", too_big))
-    return b"".join(chunks)
+    return data

@@ -28,6 +28,7 @@ import stat
 from pathlib import Path
 
 from codegen.cbuild import cache_dir
+from codegen.fileio import read_at_most, write_all
 
 __all__ = ["cache_folder", "read_entry", "write_entry", "MAX_ENTRY_BYTES"]
 
@@ -89,14 +90,7 @@ def read_entry(key: str) -> bytes | None:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode) or not _ours(st) or st.st_size > MAX_ENTRY_BYTES:
             return None
-        chunks, size = [], 0
-        while size <= MAX_ENTRY_BYTES:
-            chunk = os.read(fd, MAX_ENTRY_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        return None if size > MAX_ENTRY_BYTES else b"".join(chunks)
+        return read_at_most(fd, MAX_ENTRY_BYTES)
     except OSError:
         return None
     finally:
@@ -120,10 +114,7 @@ def write_entry(key: str, data: bytes) -> bool:
         return False
     try:
         try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
+            write_all(fd, data)
         finally:
             os.close(fd)
         # rename replaces whatever has the name, a symbolic link included, without following it

@@ -37,6 +37,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from codegen.errors import BuildError
+from codegen.fileio import write_all
 from codegen.fsfaults import fs_problem
 
 __all__ = ["write_tree", "read_tree", "with_manifest", "foreign_files", "check_destination", "MANIFEST", "INCOMING"]
@@ -315,10 +316,7 @@ def _locked(folder: Path):
 def _write_file(path: Path, data: bytes) -> None:
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
     try:
-        view = memoryview(data)
-        while view:
-            view = view[os.write(fd, view):]
-        os.fsync(fd)
+        write_all(fd, data)
     finally:
         os.close(fd)
 
