@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import warnings
 
@@ -30,8 +31,43 @@ def _add_design_arg(p: argparse.ArgumentParser) -> None:
                    help="design file (TOML); default: the built-in paper design (builtin:pendulum)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its usage errors as the one ``field: got VALUE, expected WHAT`` line of every other error.
+
+    ``codegen build --target q7`` says ``codegen build: --target: got 'q7', expected one of float32,
+    float64, q31, q15`` and exits 2, instead of a usage block; ``--help`` still prints the usage.
+    """
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {_usage_line(message)}\n")
+
+
+_CHOICE = re.compile(r"^argument (?P<opt>[^:]+): invalid choice: (?P<got>.+?) \(choose from (?P<choices>.*)\)$")
+_TYPE = re.compile(r"^argument (?P<opt>[^:]+): invalid (?P<type>\w+) value: (?P<got>.+)$")
+_EXPECTED = {"float": "a number", "int": "a whole number"}
+
+
+def _usage_line(message: str) -> str:
+    m = _CHOICE.match(message)
+    if m:
+        choices = ", ".join(c.strip().strip("'") for c in m["choices"].split(","))
+        return f"{m['opt'].split('/')[-1]}: got {m['got']}, expected one of {choices}"
+    m = _TYPE.match(message)
+    if m:
+        return f"{m['opt'].split('/')[-1]}: got {m['got']}, expected {_EXPECTED.get(m['type'], 'a ' + m['type'])}"
+    if message.startswith("the following arguments are required: "):
+        names = message.split(": ", 1)[1]
+        return f"{names}: missing, expected a value (see --help)"
+    if message.startswith("unrecognized arguments: "):
+        return f"{message.split(': ', 1)[1]}: got an unknown option, expected one of the options in --help"
+    m = re.match(r"^argument (?P<opt>[^:]+): expected one argument$", message)
+    if m:
+        return f"{m['opt'].split('/')[-1]}: missing, expected a value after it"
+    return message
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="codegen",
         description="Design a robust controller, prefilter and input shaper for an uncertain plant, "
                     "and emit C proved bit for bit against a Python reference.")
