@@ -5,8 +5,8 @@ option value prints one line per problem on stderr (field path, value, what was
 expected) and exits with status 2, having written nothing; argparse's usage errors
 (an unknown choice, a value that is not a number, a missing option) are the same one
 line (:class:`_Parser`). Library errors name design fields and function arguments; the
-problems about arguments are shown under this command line's flag names. File-system faults (read-only, permission, not a folder,
-name too long, ...) are one line and exit 2 too.
+problems about arguments are shown under this command line's flag names. File-system
+faults (read-only, permission, not a folder, name too long, ...) are one line and exit 2 too.
 """
 
 from __future__ import annotations
