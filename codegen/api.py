@@ -37,6 +37,7 @@ from codegen.design.revise import revise
 from codegen.design.toml_text import document_to_toml
 from codegen.errors import DesignError, Problem
 from codegen.lti import as_tf
+from codegen.models.pendulum import VARIANTS
 from codegen.numeric import NUMERIC_TARGETS, numeric_target
 
 __all__ = [
@@ -45,7 +46,6 @@ __all__ = [
     "verify", "VerifyResult", "simulate", "design_report", "NUMERIC_TARGETS",
 ]
 
-SCENARIOS = ("step", "square", "operator")
 
 
 # ------------------------------------------------------------------ designs
@@ -121,7 +121,7 @@ def make_design(name: str | None = None, *, base: Design | None = None, descript
     >>> d.name, d.controller.order
     ('crane_b', 2)
     """
-    # the source is not the base file's name: the generated C's provenance must not claim that file's hash
+    # revise names the source "<python>", not the base file: the C's provenance must not claim that file's hash
     return revise(base, name=name, description=description, sections=sections)
 
 
@@ -248,26 +248,19 @@ def write_files(files: dict[str, bytes], folder, *, force: bool = False) -> bool
     A folder with files codegen did not write, or edited since, is refused unless ``force``
     (then files of the same names are replaced and the others left alone; nothing is deleted).
     """
-    from codegen.emit.writer import MANIFEST, write_tree
+    from codegen.emit.writer import MANIFEST, check_name, write_tree
 
     if not (isinstance(files, dict) and all(isinstance(k, str) and isinstance(v, bytes) for k, v in files.items())):
-        raise DesignError(Problem("files", _kind(files), "{file name: bytes} (what codegen.generate returns)",
-                                  argument=True))
-    bad = [k for k in files if not _plain_name(k)]
-    if bad:
-        raise DesignError(Problem("files", bad[0], "plain relative file names (no '..', no absolute path)",
-                                  argument=True))
-    return write_tree(_path(folder, "folder"), {k: v for k, v in files.items() if k != MANIFEST}, force=force)
-
-
-def _kind(value) -> str:
-    return f"a {type(value).__name__}"
-
-
-def _plain_name(name: str) -> bool:
-    parts = name.split("/")
-    return bool(name) and not name.startswith("/") and "\\" not in name and "\0" not in name and all(
-        p not in ("", ".", "..") for p in parts)
+        raise DesignError(Problem("files", f"a {type(files).__name__}",
+                                  "{file name: bytes} (what codegen.generate returns)", argument=True))
+    files = {k: v for k, v in files.items() if k != MANIFEST}      # the writer makes the manifest
+    for name in files:
+        try:
+            check_name(name)
+        except ValueError:
+            raise DesignError(Problem("files", name, "plain relative file names (no '..', no absolute path)",
+                                      argument=True)) from None
+    return write_tree(_path(folder, "folder"), files, force=force)
 
 
 def _path(value, name: str) -> Path:
@@ -417,7 +410,7 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
     """
     from codegen.proof.controllers import KINDS, make_controller
     from firmware_sim.harness import simulate as _simulate
-    from firmware_sim.scenarios import make_scenario
+    from firmware_sim.scenarios import SCENARIOS, make_scenario
 
     t = numeric_target(target, "target")
     _design(design)
@@ -428,8 +421,8 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
         problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}", argument=True))
     if controller not in KINDS:
         problems.append(Problem("controller", controller, f"one of {', '.join(KINDS)}", argument=True))
-    if variant is not None and variant not in ("paper", "relative"):
-        problems.append(Problem("variant", variant, "'paper' or 'relative'", argument=True))
+    if variant is not None and variant not in VARIANTS:
+        problems.append(Problem("variant", variant, f"one of {', '.join(VARIANTS)}", argument=True))
     if design.plant is not None:
         ref = design.limits.reference_range_m
         reach = max(-ref[0], ref[1])
@@ -484,12 +477,12 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
     """
     from codegen.review import design_report as _design_report
 
+    _design(design)
     problems = []
     if loop_shape not in ("file", "auto"):
         problems.append(Problem("loop_shape", loop_shape, "'file' or 'auto'", argument=True))
     elif loop_shape == "auto" and design.qft is None:
         problems.append(Problem("loop_shape", "auto", "a design with a [qft] table", argument=True))
-    _design(design)
     if plot_dir is not None and not isinstance(plot_dir, (str, os.PathLike)):
         problems.append(Problem("plot_dir", plot_dir, "a folder path (str or os.PathLike)", argument=True))
     elif plot_dir is not None:

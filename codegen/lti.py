@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from codegen.errors import DesignError, Problem
+
 __all__ = ["TF", "tf2ss", "as_tf"]
 
 
@@ -155,12 +157,10 @@ def as_tf(value, field: str = "transfer function") -> TF:
     >>> as_tf(([1, 0], [1, 2, 1])).order
     2
     """
-    from codegen.errors import DesignError, Problem
-
+    if isinstance(value, TF):       # the common case first: engines call this on every entry
+        return value
     expected = ("a continuous-time SISO system: a control.TransferFunction or control.StateSpace, "
                 "a (num, den) pair of coefficient lists, or a number")
-    if isinstance(value, TF):
-        return value
     module = type(value).__module__ or ""
     try:
         if module.split(".")[0] == "control":

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from codegen.errors import DesignError, Problem
 
 __all__ = ["NumericTarget", "NUMERIC_TARGETS", "TARGET_NAMES", "FLOAT_TARGET_NAMES", "FIXED_TARGET_NAMES",
-           "numeric_target", "UnknownTarget"]
+           "numeric_target"]
 
 
 @dataclass(frozen=True)
@@ -84,10 +84,6 @@ class NumericTarget:
 
     # Integer ranges of a fixed-point target (used by the quantizer and its proofs).
     @property
-    def data_t(self) -> str:
-        return self.c_type
-
-    @property
     def acc_t(self) -> str:
         if self.acc_bits is None:
             raise ValueError(f"{self.name} has no accumulator type (float target)")
@@ -124,14 +120,6 @@ FLOAT_TARGET_NAMES: tuple[str, ...] = tuple(n for n, t in NUMERIC_TARGETS.items(
 FIXED_TARGET_NAMES: tuple[str, ...] = tuple(n for n, t in NUMERIC_TARGETS.items() if t.fixed)
 
 
-class UnknownTarget(DesignError):
-    """A target name that is not in the registry (``field`` names the argument)."""
-
-    def __init__(self, field: str, value, expected: tuple[str, ...]):
-        self.field, self.value, self.expected = field, value, expected
-        super().__init__(Problem(field, value, f"one of {', '.join(expected)}", argument=True))
-
-
 def numeric_target(name: str | NumericTarget, field: str = "target", family: str | None = None) -> NumericTarget:
     """The registry entry of ``name`` (an entry is returned as is).
 
@@ -145,7 +133,7 @@ def numeric_target(name: str | NumericTarget, field: str = "target", family: str
 
     Raises
     ------
-    UnknownTarget
+    DesignError
         ``field: got 'x', expected one of ...`` (a :class:`~codegen.errors.DesignError`, so a
         :class:`ValueError`).
     """
@@ -156,5 +144,5 @@ def numeric_target(name: str | NumericTarget, field: str = "target", family: str
         target = NUMERIC_TARGETS.get(name) if isinstance(name, str) else None
     names = tuple(n for n, t in NUMERIC_TARGETS.items() if family is None or t.family == family)
     if target is None or target.name not in names:
-        raise UnknownTarget(field, name, names)
+        raise DesignError(Problem(field, name, f"one of {', '.join(names)}", argument=True))
     return target

@@ -209,7 +209,8 @@ def test_verify_and_simulate_return_results():
     v = codegen.verify(d, "q15", duration_s=2.0)
     assert v.identical and v.steps_compared > 0 and v.to_dict()["mismatches"] == 0
     run = codegen.simulate(d, "step", shaper=True, duration_s=4.0, controller="c", target="float32")
-    assert run.t.shape == run.payload_m.shape == (4000,)
+    steps = round(4.0 / d.sampling.control_period_s)
+    assert run.t.shape == run.payload_m.shape == (steps,)
     assert run.summary()["max_abs_u"] > 0
 
 

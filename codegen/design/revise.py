@@ -16,10 +16,8 @@ from codegen.design.toml_text import document_to_toml
 from codegen.errors import DesignError, Problem
 from codegen.lti import TF, as_tf
 
-__all__ = ["revise", "plain_section", "SECTIONS"]
+__all__ = ["revise", "plain_section"]
 
-SECTIONS = ("design", "plant", "controller", "prefilter", "sampling", "sensor", "actuator", "limits",
-            "simulation", "qft", "shaper", "fixed_point")
 _MAX_DEPTH = 32
 
 
@@ -61,7 +59,7 @@ def plain_section(value, path: str, depth: int = 0):
         value = value.tolist()
     if isinstance(value, (list, tuple)):
         return [plain_section(v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value)]
-    if isinstance(value, bool) or isinstance(value, str):
+    if isinstance(value, (bool, str)):
         return value
     if isinstance(value, numbers.Integral):
         return int(value)
@@ -96,18 +94,14 @@ def revise(base, *, name: str | None = None, description: str | None = None, sec
     if base is not None and not isinstance(base, Design):
         raise DesignError(Problem("base", base, "a codegen.Design (codegen.load_design(...))", argument=True))
     document = copy.deepcopy(base.document) if base is not None else {}
+    # The parser judges the sections (an unknown name, a list where a table belongs) as it does a file's.
     for key, value in (sections or {}).items():
-        if key not in SECTIONS:
-            raise DesignError(Problem(key, "a section", f"one of the design file's sections: {', '.join(SECTIONS)}",
-                                      argument=True))
         if value is None:
             document.pop(key, None)
         elif key in ("controller", "prefilter") and not isinstance(value, dict):
             document[key] = _tf_table(value, key)
-        elif isinstance(value, dict):
-            document[key] = plain_section(value, key)
         else:
-            raise DesignError(Problem(key, value, "a table (dict) of design-file keys", argument=True))
+            document[key] = plain_section(value, key)
     document.setdefault("design", {})
     for key, value in (("name", name), ("description", description)):
         if value is not None:

@@ -41,7 +41,7 @@ def _value(v) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if type(v) is str:
-        return _string(str(v))
+        return _string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     if isinstance(v, dict):

@@ -40,7 +40,7 @@ class _ArrayField(Field):
 
 
 def _state_fields(ft: FixedTables) -> list[Field]:
-    d = ft.target.data_t
+    d = ft.target.c_type
     counter_t = "uint16_t" if ft.base.counter_bits == 16 else "uint32_t"
     position_t = "int32_t" if ft.base.counter_bits == 16 else "int64_t"
     fields: list[Field] = [
@@ -101,7 +101,7 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
     if sh is None:
         return None
     check_shaper_fits(design, sh, ft.base.period_s)
-    d = ft.target.data_t
+    d = ft.target.c_type
     stages: list[dict] = []
     delays: list[int] = []
     amps: list[str] = []
@@ -139,7 +139,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
     """Everything the fixed-point templates render, as strings, ints and lists."""
     t = ft.target
     sfx = t.suffix
-    d = t.data_t
+    d = t.c_type
     prefix = design.name
     fields = _state_fields(ft)
     shaper = _shaper_context(design, ft)

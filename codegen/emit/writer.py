@@ -64,7 +64,8 @@ def _refuse(path, found, expected: str, option: str | None) -> BuildError:
 # -- manifest -------------------------------------------------------------------------------------
 
 
-def _check_name(rel: str) -> None:
+def check_name(rel: str) -> None:
+    """Refuse (ValueError) anything but a plain relative file name that a generated folder may hold."""
     parts = rel.split("/")
     if (not rel or rel.startswith("/") or any(p in ("", ".", "..") for p in parts) or "\\" in rel
             or any(c in rel for c in "\n\r\0") or parts[0] in (MANIFEST, INCOMING)):
@@ -74,7 +75,7 @@ def _check_name(rel: str) -> None:
 def manifest_bytes(files: dict[str, bytes]) -> bytes:
     """The manifest of ``files``: ``<sha256>  <name>\\n`` per file, sorted by name."""
     for rel in files:
-        _check_name(rel)
+        check_name(rel)
     return "".join(f"{hashlib.sha256(files[rel]).hexdigest()}  {rel}\n" for rel in sorted(files)).encode()
 
 
@@ -96,7 +97,7 @@ def _parse_manifest(path: Path) -> dict[str, str] | None:
             digest, rel = line.split("  ", 1)
             if len(digest) != 64 or any(c not in "0123456789abcdef" for c in digest):
                 return None
-            _check_name(rel)
+            check_name(rel)
             out[rel] = digest
     except ValueError:
         return None

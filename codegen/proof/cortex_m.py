@@ -58,17 +58,13 @@ class Trace:
     runs: list
 
     @property
-    def in_format(self) -> str:
-        """kind, count, reference in the target's type (fixed point: the code widened to int32)."""
-        return "<II" + numeric_target(self.target, "target").trace_code
-
-    @property
-    def out_format(self) -> str:
-        """DAC code, status, force in the target's type (fixed point: the force code as int32)."""
+    def record_format(self) -> str:
+        """:mod:`struct` format of an input record (kind, count, reference) and of an output record
+        (DAC code, status, force): two words and a value in the target's type (fixed point: int32)."""
         return "<II" + numeric_target(self.target, "target").trace_code
 
     def input_bytes(self) -> bytes:
-        fmt = struct.Struct(self.in_format)
+        fmt = struct.Struct(self.record_format)
         return b"".join(fmt.pack(k, c, r) for k, c, r in self.records)
 
     @property
@@ -138,7 +134,7 @@ def record_trace(design: Design, target: str, duration_s: float = 60.0, only: tu
 def replay_reference(design: Design, trace: Trace, tables: ControllerTables | None = None) -> bytes:
     """The expected output records: the trace replayed through the Python reference."""
     tables = tables or controller_tables(design)
-    fmt = struct.Struct(trace.out_format)
+    fmt = struct.Struct(trace.record_format)
     # The fixed reference takes and gives codes, the float one metres and newtons: one record format.
     ref = reference_for(design, trace.target, tables)
     step: Callable[[Any, int], int]
@@ -412,7 +408,7 @@ def run_on_target(design: Design, target: str, machine: str, opt: str, trace: Tr
     got = targets.run_trace(image, data, timeout=900.0)
     host = targets.build_host(sources, [Path(work) / "src"], opt=opt, extra_cflags=extra_cflags)
     host_out = targets.run_trace_host(host, data, timeout=900.0)
-    size = struct.calcsize(trace.out_format)
+    size = struct.calcsize(trace.record_format)
     return TargetRun(target, machine, opt, len(trace.records), trace.steps,
                      _count_mismatches(got, expected, size), _count_mismatches(got, host_out, size))
 
