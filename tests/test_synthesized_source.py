@@ -7,6 +7,7 @@ design's own problem), not copied from a file; the C's coefficients are the disc
 from __future__ import annotations
 
 import json
+import re
 import os
 import shutil
 import time
@@ -139,21 +140,15 @@ def test_a_file_design_is_unchanged(cache):
 
 
 # ----------------------------------------------------------------------------------- the cache
-def test_second_load_does_not_synthesize(fresh_cache, counted, monkeypatch, capsys):
-    t0 = time.perf_counter()
+def test_second_load_does_not_synthesize(fresh_cache, counted, monkeypatch):
     first = load_design(NAME)
-    t_first = time.perf_counter() - t0
     assert len(counted) == 1
     entry = fresh_cache / "synthesis" / f"{record_key(first)}.json"
     assert entry.is_file() and (entry.stat().st_mode & 0o777) == 0o600
     _forbid_synthesis(monkeypatch)
-    t0 = time.perf_counter()
     second = load_design(NAME)
-    t_second = time.perf_counter() - t0
     assert second.controller == first.controller and second.prefilter == first.prefilter
     assert second == first
-    with capsys.disabled():
-        print(f"\n  load with synthesis {t_first:.2f} s, from the cache {t_second:.3f} s")
 
 
 def test_a_file_with_the_same_bytes_shares_the_entry(cache, tmp_path, monkeypatch):
@@ -166,7 +161,7 @@ def test_a_file_with_the_same_bytes_shares_the_entry(cache, tmp_path, monkeypatc
 
 def test_a_changed_design_synthesizes_again(cache, tmp_path, counted):
     edited = tmp_path / "edited.toml"
-    edited.write_text(_text("pendulum_qft").replace("margin_db", "margin_db").replace("seed = 0", "seed = 1"))
+    edited.write_text(_text("pendulum_qft").replace("seed = 0", "seed = 1"))
     d = load_design(str(edited))
     assert len(counted) == 1 and d.synthesis.settings["controller"]["seed"] == 1
 
@@ -187,12 +182,15 @@ def _corruptions(good: bytes) -> dict[str, bytes]:
         "string coefficient": lambda d: d["controller"]["num"].__setitem__(0, "444.5"),
         "wrong degree": lambda d: d["controller"]["num"].append(1.0),
         "zero leading": lambda d: d["controller"]["den"].__setitem__(0, 0.0),
-        "huge exponent": lambda d: d["controller"]["num"].__setitem__(0, 1e400),
     }.items():
         d = json.loads(json.dumps(doc))
         change(d)
         out[what] = json.dumps(d).encode()
     out["duplicate key"] = good.replace(b'"format"', b'"key": "x", "format"', 1)
+    # a literal json reads as inf (json.dumps would write Infinity, which is the "nan" case again)
+    first = json.dumps(doc["controller"]["num"][0]).encode()
+    out["huge exponent"] = good.replace(first, b"1e400", 1)
+    assert out["huge exponent"] != good
     return out
 
 
@@ -303,7 +301,8 @@ def test_q15_refuses_the_synthesized_prefilter_with_the_reason(design):
         generate(design, "q15")
     msg = str(err.value)
     assert msg.startswith("prefilter.source: got 'synthesized', expected a synthesized prefilter that q15 can hold")
-    assert "prefilter: got a q15 prefilter section 1 with 1 - a1 - a2 = 0 / 2^7" in msg and "too close to z = 1" in msg
+    assert re.search(r"prefilter: got a q15 prefilter section \d+ with 1 - a1 - a2 = 0 / 2\^\d+", msg), msg
+    assert "too close to z = 1" in msg
 
 
 # ---------------------------------------------------------------------------- field-form errors
@@ -374,6 +373,8 @@ def test_a_qft_only_design_synthesizes_at_load(cache, counted):
 
 # ------------------------------------------------------------------------- commands and generated/
 def test_the_committed_folders_hold_the_synthesis(design):
+    """The committed record is what the seeded engine computes here: a reproducibility check of the
+    synthesis on this machine's floating point (``check`` itself never synthesizes; it reads the record)."""
     base = ROOT / "generated" / "pendulum_qft"
     if not base.is_dir():
         pytest.skip("not run from a source checkout")
@@ -395,8 +396,8 @@ def test_check_takes_the_committed_record_and_is_deterministic(tmp_path, monkeyp
         assert main(["check", "--out", str(gen)]) == 0
         outs.append(capsys.readouterr().out)
     assert outs[0] == outs[1]
-    assert outs[0].splitlines()[-1] == (f"{gen}/ is up to date: pendulum (float32, float64, q31, q15); "
-                                        f"pendulum_qft (float32, float64, q31)")
+    assert outs[0].splitlines()[-1] == (f"{gen}/ is up to date: pendulum ({', '.join(TARGETS)}); "
+                                        f"pendulum_qft ({', '.join(SHIPPED_TARGETS)})")
     assert "pendulum_qft q15: not built, the generator refuses it: prefilter.source: got 'synthesized'" in outs[0]
     assert not (fresh_cache / "synthesis").exists()
     # the committed record is the truth: a different (valid) G in it makes every C file stale

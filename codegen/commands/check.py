@@ -73,6 +73,7 @@ def _diff(folder: Path, want: dict[str, bytes], have: dict[str, bytes]) -> int:
 
 
 def run(args, out) -> int:
+    from codegen.design import design_argument
     from codegen.design.synthesis_record import RECORD_FILE
     from codegen.design.synthesized import resolve_sources
     from codegen.emit.render import generate
@@ -106,10 +107,10 @@ def run(args, out) -> int:
             built.append(target)
         summary.append((design.name, built))
         if stale > stale_before:
-            src = design.source
-            stale_designs.append(src[1:-1] if src.startswith("<builtin:") and src.endswith(">") else src)
+            arg = design_argument(design.source)
+            stale_designs.append(f"--design {arg} " if arg else "")
     if stale:
-        builds = "; ".join(f"`codegen build --design {d} --target T --out {args.out}`" for d in stale_designs)
+        builds = "; ".join(f"`codegen build {d}--target T --out {args.out}`" for d in stale_designs)
         print(f"{args.out}/ is stale: {stale} file(s); run {builds} for each target and commit")
         return 1
     if len(summary) == 1:

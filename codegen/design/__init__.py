@@ -25,9 +25,22 @@ from codegen.fileio import read_at_most
 from codegen.fsfaults import fs_problem
 
 __all__ = ["load_design", "load_design_text", "builtin_design_names", "Design", "PlantSpec", "PayloadSpec",
-           "SamplingSpec", "EncoderSpec", "ActuatorSpec", "LimitsSpec", "SimulationSpec", "BUILTIN_DEFAULT"]
+           "SamplingSpec", "EncoderSpec", "ActuatorSpec", "LimitsSpec", "SimulationSpec", "BUILTIN_DEFAULT",
+           "design_argument"]
 
 BUILTIN_DEFAULT = "pendulum"
+
+
+def design_argument(source: str) -> str | None:
+    """What ``--design`` takes to load the design of ``source`` (:attr:`Design.source`) again.
+
+    ``builtin:NAME`` for a built-in design, the path for a file, None for the default design (no
+    ``--design`` needed)."""
+    if source == f"<builtin:{BUILTIN_DEFAULT}>":
+        return None
+    if source.startswith("<builtin:") and source.endswith(">"):
+        return source[1:-1]
+    return source
 MAX_DESIGN_BYTES = 1 << 20
 """Largest design file read (bytes): the shipped designs are a few KiB; ``/dev/zero`` must not be read forever."""
 

@@ -19,7 +19,7 @@ from codegen.design.qft_section import parse_qft
 from codegen.design.reader import Reader
 from codegen.design.shaper_section import ShaperSpec, parse_shaper
 from codegen.design.synthesis_record import SynthesisRecord
-from codegen.design.tfspec import read_tf
+from codegen.design.tfspec import TF_KEYS, read_tf
 from codegen.errors import Problem
 from codegen.lti import TF
 from codegen.models.pendulum import PARAMETER_UNITS, VARIANTS, PendulumParameters
@@ -398,7 +398,6 @@ def _parse_simulation(r: Reader | None, counter_bits: int | None) -> SimulationS
     return SimulationSpec(duration, amplitude, period, sub, start)
 
 
-_TF_KEYS = ("num", "den", "gain", "zeros", "poles")
 
 
 def _read_source(r: Reader | None) -> str | None:
@@ -412,7 +411,7 @@ def _read_source(r: Reader | None) -> str | None:
         return "file"
     source = r.string("source", default="file", choices=FILTER_SOURCES)
     if source == "synthesized":
-        given = sorted(k for k in _TF_KEYS if r.has(k))
+        given = sorted(k for k in TF_KEYS if r.has(k))
         if given:
             r.problem(None, sorted(r.keys()),
                       'either source = "synthesized" (the QFT engine computes the numbers) or the transfer '

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -110,27 +111,11 @@ def _refuse_constant(name):
     raise _Bad(f"non-finite number {name}")
 
 
-def _degrees(structure) -> tuple[int, int]:
-    """(degree of num, degree of den) of a filter of ``structure`` (a free complex pair or fixed pair counts 2)."""
-    def count(items) -> int:
-        n = 0
-        for item in items:
-            if item == "complex":
-                n += 2
-            elif item == "real":
-                n += 1
-            else:
-                n += 2 if complex(item).imag != 0 else 1
-        return n
-
-    return count(structure.zeros), count(structure.poles) + (1 if structure.integrator else 0)
-
-
 def _coefficients(value, what: str, degree: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != degree + 1 or len(value) > MAX_ORDER + 1:
         raise _Bad(f"{what}: not a list of {degree + 1} coefficients")
-    if not all(isinstance(v, float) for v in value):   # written as floats; an int or bool is not ours
-        raise _Bad(f"{what}: not floats")
+    if not all(isinstance(v, float) and math.isfinite(v) for v in value):  # ours are finite floats
+        raise _Bad(f"{what}: not finite floats")
     if value[0] == 0.0:
         raise _Bad(f"{what}: zero leading coefficient")
     return tuple(value)
@@ -139,7 +124,7 @@ def _coefficients(value, what: str, degree: int) -> tuple[float, ...]:
 def _filter(value, structure, what: str) -> TF:
     if not isinstance(value, dict) or set(value) != {"num", "den"}:
         raise _Bad(f"{what}: not {{num, den}}")
-    nz, npoles = _degrees(structure)
+    nz, npoles = structure.zero_degree, structure.pole_degree
     return TF(_coefficients(value["num"], f"{what}.num", nz), _coefficients(value["den"], f"{what}.den", npoles))
 
 
@@ -201,9 +186,11 @@ def _synthesize(design: Design) -> SynthesisRecord:
         except qsyn.SynthesisError as exc:
             raise DesignError(Problem("controller.source", "synthesized", f"a [qft.synthesis] structure the QFT loop "
                                                                           f"shaping can stabilize ({exc})")) from None
-        G = syn.G
+        # syn.check is the dense check of (G, F=syn.F); with the file's F it still holds: F enters
+        # only the tracking spec, which a synthesized G is not judged on (the file's F is the user's)
+        G, chk = syn.G, syn.check
         if design.prefilter_source == "synthesized":
-            F, chk = syn.F, syn.check
+            F = syn.F
     elif design.prefilter_source == "synthesized":
         assert G is not None, "a synthesized F is designed for the file's G"
         F = design_prefilter(problem, G, samples=problem.check_grid(), frequencies=dense_frequencies(problem)).F
@@ -285,14 +272,15 @@ def resolve_sources(design: Design, *, committed: bytes | None = None, use_cache
     if record is None and use_cache:
         cached = synthesis_cache.read_entry(record_key(design))
         record = parse_record(cached, design) if cached is not None else None
+    fresh = record is None
     if record is None:
         record = _synthesize(design)
-        if use_cache:
-            synthesis_cache.write_entry(record.key, record.to_bytes())
     resolved = replace(design, synthesis=record,
                        controller=record.controller if record.controller is not None else design.controller,
                        prefilter=record.prefilter if record.prefilter is not None else design.prefilter)
     _check_resolved(resolved)
+    if fresh and use_cache:             # only a pair that passed every check is kept
+        synthesis_cache.write_entry(record.key, record.to_bytes())
     return resolved
 
 
@@ -313,14 +301,14 @@ def provenance_lines(design: Design) -> list[str]:
     """What the generated header says about where G and F come from."""
     s = design.synthesis.settings if design.synthesis is not None else {}
     lines = []
-    if "controller" in s:
+    if design.controller_source == "synthesized":
         st = s["controller"]["structure"]
         lines.append(f"controller: synthesized by QFT loop shaping (seed {s['controller']['seed']}; structure: gain "
                      f"{_item(st['gain'])}, zeros {_items(st['zeros'])}, poles {_items(st['poles'])}"
                      f"{', an integrator' if st['integrator'] else ''})")
     else:
         lines.append("controller: G(s) from the design file's [controller] table")
-    if "prefilter" in s:
+    if design.prefilter_source == "synthesized":
         lines.append(f"prefilter: synthesized by QFT prefilter design (seed {s['prefilter']['seed']})")
     elif "prefilter" in design.document:
         lines.append("prefilter: F(s) from the design file's [prefilter] table")

@@ -16,7 +16,7 @@ from __future__ import annotations
 from codegen.design.reader import Reader, is_finite_number
 from codegen.lti import TF
 
-__all__ = ["read_tf", "read_roots", "MAX_ORDER"]
+__all__ = ["read_tf", "read_roots", "MAX_ORDER", "TF_KEYS"]
 
 # Degree of num and den at most: a filter of higher order is no controller, prefilter, sensor or
 # weight a design needs, its coefficients lose every digit (a polynomial of degree n from its
@@ -24,6 +24,9 @@ __all__ = ["read_tf", "read_roots", "MAX_ORDER"]
 MAX_ORDER = 20
 
 _FORMS = "either num and den (descending powers of s) or gain, zeros and poles (rad/s)"
+
+
+TF_KEYS = ("num", "den", "gain", "zeros", "poles")   # the two spellings of a transfer function's table
 
 
 def read_roots(r: Reader, key: str) -> list[complex] | None:
@@ -63,7 +66,7 @@ def read_tf(r: Reader | None, *, proper: bool = True) -> TF | None:
     if has_poly and has_zpk:
         r.problem(None, sorted(r.keys()), _FORMS + ", not both")
         # Mark the keys read so they are not reported again as unknown.
-        for k in ("num", "den", "gain", "zeros", "poles"):
+        for k in TF_KEYS:
             r.raw(k, default=None)
         return None
     if has_poly:

@@ -112,15 +112,10 @@ def source_context(design, target: str) -> dict:
     ``source_lines``: where G and F come from (the design file, or the QFT engine with its seed);
     ``build_command``: the command that rebuilds these files (``--design`` named unless it is the default).
     """
-    from codegen.design import BUILTIN_DEFAULT
+    from codegen.design import design_argument
     from codegen.design.synthesized import provenance_lines
 
-    label = source_label(design.source)
-    if label == f"<builtin:{BUILTIN_DEFAULT}>":
-        option = ""
-    elif label.startswith("<builtin:"):
-        option = f"--design {label[1:-1]} "
-    else:
-        option = f"--design {label} "
+    arg = design_argument(source_label(design.source))     # a file by its base name, like the provenance
+    option = f"--design {arg} " if arg else ""
     return {"source_lines": [comment_text(line) for line in provenance_lines(design)],
             "build_command": comment_text(f"codegen build {option}--target {target}")}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from codegen.design import design_argument
 from codegen.report.common import fmt
 from codegen.report.html import badge, esc, figure, table
 from codegen.report.html_results import firmware_html, loop_html, payload_html
@@ -162,7 +163,8 @@ def footer_html(m: dict) -> str:
     secs = ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in t["sections"].items())
     o = r["options"]
     src = r["design"]["source"]
-    design_arg = "" if src.startswith("<builtin:pendulum>") else f" --design {src}"
+    arg = design_argument(src)
+    design_arg = f" --design {arg}" if arg else ""
     return (f'<h2 id="regenerate">Regenerate</h2><p><code>codegen report{esc(design_arg)} --target {esc(r["target"])} '
             f'--samples {o["samples"]} --seed {o["seed"]} --out DIR</code>. This run took {t["total"]:.1f} s '
             f"({esc(secs)}, figures and files {t['plots_and_files']:.1f} s). Every number on this page is recomputed "

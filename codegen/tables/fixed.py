@@ -228,11 +228,12 @@ def _stage_list(base: ControllerTables, t: FixedTarget) -> list[ShaperStageQ]:
 
 
 def _radius(coeffs) -> float:
-    """Largest |z| of the poles of a (b0, b1, b2, a1, a2) section, CMSIS sign: roots of z^2 - a1 z - a2."""
+    """Largest |z| of the poles of a (b0, b1, b2, a1, a2) section (CMSIS sign)."""
     import numpy as np
 
-    a1, a2 = coeffs[3], coeffs[4]
-    return float(np.max(np.abs(np.roots([1.0, -a1, -a2])))) if a2 else abs(a1)
+    from codegen.discrete import Section
+
+    return float(np.max(np.abs(Section(*coeffs).poles())))
 
 
 @contextmanager
