@@ -17,7 +17,11 @@ which QEMU counts identically). At the design's own shaper period the hand-writt
 ``benchmarks/handwritten/`` (what a careful engineer writes by hand for this design on that
 target, with the same arithmetic) is measured the same way, after its outputs are checked equal
 to the Python reference record for record, and the ratio generated / hand-written is printed.
-Prints a Markdown table (or JSON with ``--json``).
+Then the forms and layouts of the shaper at the design's own period, at -O2 on every part:
+the exact-grid cascade and the nearest-grid sparse form (27 taps), each in the compact layout
+and in the mirrored one (``shaper.layout = "mirrored"``: every delay line stored twice, no index
+wrap), with the state's RAM, so that the RAM-for-speed trade is read off one table.
+Prints Markdown tables (or JSON with ``--json``).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from pathlib import Path
 from codegen.design import load_design
 from codegen.emit.render import TARGETS
 from codegen.numeric import numeric_target
+from codegen.tables import controller_tables
 from codegen.proof.cortex_m import (
     measure_figures,
     measurement_trace,
@@ -42,15 +47,59 @@ from codegen.proof.cortex_m import (
 HAND = Path(__file__).resolve().parent / "handwritten"
 
 
-def _hand_source(design, target: str) -> str | None:
-    """The hand-written floor of ``design`` on ``target``, if there is one (written for its shaper period)."""
+def hand_source(design, target: str, layout: str = "compact") -> str | None:
+    """The hand-written floor of ``design`` on ``target`` in a shaper layout, if there is one (written for
+    the design's own shaper period and form, ``<name>_<sfx>.c``; a floor that has the mirrored layout's
+    variant selects it with ``<NAME>_HAND_MIRRORED``)."""
     path = HAND / f"{design.name}_{numeric_target(target).suffix}.c"
-    return path.read_text() if path.is_file() else None
+    if not path.is_file():
+        return None
+    text = path.read_text()
+    if layout == "compact":
+        return text
+    switch = f"{design.name.upper()}_HAND_{layout.upper()}"
+    return f"#define {switch} 1\n{text}" if switch in text else None
 
 
 def _with_shaper_period(design, period_s: float):
     dec = int(round(period_s / design.sampling.control_period_s))
     return replace(design, shaper=replace(design.shaper, period_s=period_s, decimation=dec))
+
+
+# (shaper.structure, shaper.grid_method, shaper.layout): the forms the layout table compares.
+FORMS = (("cascade", "exact", "compact"), ("cascade", "exact", "mirrored"),
+         ("sparse", "nearest", "compact"), ("sparse", "nearest", "mirrored"))
+
+
+def _with_form(design, structure: str, grid: str, layout: str):
+    d = replace(design, shaper=replace(design.shaper, structure=structure, grid_method=grid, layout="compact"))
+    need = 2 * controller_tables(d).shaper.buffer_samples   # the guard lifted to what the layout stores
+    return replace(d, shaper=replace(d.shaper, layout=layout,
+                                     max_buffer_samples=max(need, design.shaper.max_buffer_samples)))
+
+
+def _layout_rows(base, steps: int, tmp: Path) -> list[dict]:
+    rows = []
+    for structure, grid, layout in FORMS:
+        design = _with_form(base, structure, grid, layout)
+        for target in TARGETS:
+            trace = measurement_trace(record_trace(design, target, duration_s=max(12.0, steps / 1000 + 2),
+                                                   only=("square shaped",)), steps=steps)
+            for machine in numeric_target(target).parts:
+                work = tmp / f"form-{structure}-{grid}-{layout}-{target}-{machine}"
+                gen = measure_figures(design, target, machine, "-O2", trace, work / "g")
+                own_form = (structure, grid) == (base.shaper.structure, base.shaper.grid_method)
+                hand_src = hand_source(base, target, layout) if own_form else None
+                hand = (measure_figures(design, target, machine, "-O2", trace, work / "h", variant="hand",
+                                        hand_source=hand_src) if hand_src is not None else None)
+                rows.append({"structure": structure, "grid_method": grid, "layout": layout, "part_asked": machine,
+                             "taps": controller_tables(design).shaper.taps, **_figures(gen, hand)})
+    # keyed by the part asked for: a mirrored state too large for the micro:bit runs on m0-an385 (same code)
+    compact = {(r["structure"], r["target"], r["part_asked"]): r["instructions_per_step"]
+               for r in rows if r["layout"] == "compact"}
+    for r in rows:
+        r["over_compact"] = r["instructions_per_step"] / compact[(r["structure"], r["target"], r["part_asked"])]
+    return rows
 
 
 def main() -> None:
@@ -79,31 +128,53 @@ def main() -> None:
                         # generated state: it runs the same ARMv6-M code on the AN385 (same instruction counts).
                         dense_machine = "m0-an385" if machine == "m0" else machine
                         dense = measure_figures(design, target, dense_machine, opt, trace, work / "d", variant="dense")
-                        hand_src = _hand_source(base, target) if period == base.shaper.period_s else None
+                        hand_src = hand_source(base, target) if period == base.shaper.period_s else None
                         hand = (measure_figures(design, target, machine, opt, trace, work / "h", variant="hand",
                                                 hand_source=hand_src) if hand_src is not None else None)
-                        rows.append({"shaper_period_s": period, **gen.to_dict(), "ram_bytes": ram_bytes(gen),
+                        rows.append({"shaper_period_s": period, **_figures(gen, hand),
                                      "dense_instructions_per_step": dense.instructions_per_step,
                                      "dense_flash_bytes": dense.flash_bytes, "dense_ram_bytes": ram_bytes(dense),
-                                     "dense_over_generated": dense.instructions_per_step / gen.instructions_per_step,
-                                     "hand_instructions_per_step": hand.instructions_per_step if hand else None,
-                                     "generated_over_hand": (gen.instructions_per_step / hand.instructions_per_step
-                                                             if hand else None)})
+                                     "dense_over_generated": dense.instructions_per_step / gen.instructions_per_step})
+        forms = _layout_rows(base, args.steps, Path(tmp))
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps({"rows": rows, "layouts": forms}, indent=2))
         return
-    head = ("| target | part | opt | shaper period | instr/step mean (min-max) | hand-written instr/step | "
-            "generated / hand-written | flash B | const B | RAM B (state) | stack B | dense baseline instr/step | "
-            "dense / generated | dense RAM B |")
+    _table("| target | part | opt | shaper period | instr/step mean (min-max) | hand-written instr/step | "
+           "generated / hand-written | flash B | const B | RAM B (state) | stack B | dense baseline instr/step | "
+           "dense / generated | dense RAM B |",
+           [f"| {r['target']} | {r['machine']} | {r['opt']} | {r['shaper_period_s'] * 1e3:g} ms | {_cost(r)} | "
+            f"{_hand_cells(r)} | {r['flash_bytes']} | {r['const_bytes']} | {r['ram_bytes']} | {r['stack_bytes']} | "
+            f"{r['dense_instructions_per_step']:.0f} | {r['dense_over_generated']:.1f} | {r['dense_ram_bytes']} |"
+            for r in rows])
+    print()
+    _table("| shaper form | taps | layout | target | part | instr/step mean (min-max), -O2 | / compact | "
+           "hand-written instr/step | generated / hand-written | RAM B (state) | flash B | stack B |",
+           [f"| {r['grid_method']}-grid {r['structure']} | {r['taps']} | {r['layout']} | {r['target']} | "
+            f"{r['machine']} | {_cost(r)} | {r['over_compact']:.3f} | {_hand_cells(r)} | {r['ram_bytes']} | "
+            f"{r['flash_bytes']} | {r['stack_bytes']} |" for r in forms])
+
+
+def _figures(gen, hand) -> dict:
+    """A row's figures of the generated step, and of the hand-written floor when there is one."""
+    return {**gen.to_dict(), "ram_bytes": ram_bytes(gen),
+            "hand_instructions_per_step": hand.instructions_per_step if hand else None,
+            "generated_over_hand": gen.instructions_per_step / hand.instructions_per_step if hand else None}
+
+
+def _cost(r: dict) -> str:
+    return f"{r['instructions_per_step']:.1f} ({r['instructions_min']}-{r['instructions_max']})"
+
+
+def _hand_cells(r: dict) -> str:
+    if r["hand_instructions_per_step"] is None:
+        return "- | -"
+    return f"{r['hand_instructions_per_step']:.1f} | {r['generated_over_hand']:.3f}"
+
+
+def _table(head: str, lines: list[str]) -> None:
     print(head)
     print("|" + "|".join("---" for _ in range(head.count("|") - 1)) + "|")
-    for r in rows:
-        hand = (f"{r['hand_instructions_per_step']:.1f} | {r['generated_over_hand']:.3f}"
-                if r["hand_instructions_per_step"] is not None else "- | -")
-        print(f"| {r['target']} | {r['machine']} | {r['opt']} | {r['shaper_period_s'] * 1e3:g} ms | "
-              f"{r['instructions_per_step']:.1f} ({r['instructions_min']}-{r['instructions_max']}) | {hand} | "
-              f"{r['flash_bytes']} | {r['const_bytes']} | {r['ram_bytes']} | {r['stack_bytes']} | "
-              f"{r['dense_instructions_per_step']:.0f} | {r['dense_over_generated']:.1f} | {r['dense_ram_bytes']} |")
+    print("\n".join(lines))
 
 if __name__ == "__main__":
     main()

@@ -43,7 +43,7 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "verify", "VerifyResult", "simulate", "design_report", "NUMERIC_TARGETS",
+    "measure", "verify", "VerifyResult", "simulate", "design_report", "NUMERIC_TARGETS",
 ]
 
 
@@ -178,6 +178,14 @@ def synthesize(design: Design, *, seed: int | None = None):
     codegen.qft.SynthesisResult
         ``.G`` and ``.F`` (:class:`~codegen.lti.TF`, ``.to_control()`` for python-control), the dense
         check ``.check`` and the high-frequency gain.
+
+    Raises
+    ------
+    DesignError
+        No ``[qft]`` table, or a bad ``seed``.
+    codegen.qft.SynthesisError
+        (a :class:`codegen.errors.VerdictError`) The structure admits no controller: one line
+        ``qft.synthesis: got ..., expected ...`` saying why.
     """
     from codegen.qft import synthesize as _synthesize
 
@@ -220,7 +228,7 @@ def discretize(design: Design):
 
 
 # ------------------------------------------------------------------ C
-def generate(design: Design, target: str) -> dict[str, bytes]:
+def generate(design: Design, target: str, *, compliance: dict | None = None) -> dict[str, bytes]:
     """Every file of the target's folder, in memory: ``{file name: bytes}``, manifest included.
 
     Parameters
@@ -228,6 +236,9 @@ def generate(design: Design, target: str) -> dict[str, bytes]:
     design : Design
     target : {"float32", "float64", "q31", "q15"}
         A numeric target (:data:`codegen.numeric.NUMERIC_TARGETS`).
+    compliance : dict, optional
+        A compliance sheet measured by :func:`measure` for this design and target: written into
+        the header's comment and ``manifest.json`` (the code is the same with or without it).
 
     Examples
     --------
@@ -242,7 +253,12 @@ def generate(design: Design, target: str) -> dict[str, bytes]:
     t = numeric_target(target, "target")
     if _design(design).plant_model is None:
         raise DesignError(Problem("plant", Problem.MISSING, "a [plant] table (the hardware the C is generated for)"))
-    return with_manifest(_generate(design, t.name))
+    files = _generate(design, t.name, compliance=compliance)     # checks the sheet's shape and RAM
+    if compliance is not None:
+        from codegen.proof.compliance import check_sheet_parts
+
+        check_sheet_parts(compliance, t.name)
+    return with_manifest(files)
 
 
 def write_files(files: dict[str, bytes], folder, *, force: bool = False) -> bool:
@@ -272,11 +288,63 @@ def _path(value, name: str) -> Path:
     return Path(value)
 
 
-def build(design: Design, target: str, out="generated", *, force: bool = False) -> Path:
-    """Generate and write ``out/<design>/<target>/``; returns the folder."""
+def build(design: Design, target: str, out="generated", *, force: bool = False, measure: bool = False) -> Path:
+    """Generate and write ``out/<design>/<target>/``; returns the folder.
+
+    With ``measure=True`` the folder also carries the compliance sheet (:func:`measure`, which
+    needs the ARM toolchain and QEMU) in its header and manifest."""
+    from codegen.emit.writer import check_destination
+
     folder = _path(out, "out") / _design(design).name / numeric_target(target, "target").name
-    write_files(generate(design, target), folder, force=force)
+    if not isinstance(measure, bool):
+        raise DesignError(Problem("measure", measure, "True or False", argument=True))
+    if measure:
+        check_destination(folder, force=force, option="out")   # refuse before the measurement's seconds
+    sheet = _measure(design, target) if measure else None
+    write_files(generate(design, target, compliance=sheet), folder, force=force)
     return folder
+
+
+def measure(design: Design, target: str, *, opts: tuple[str, ...] = ("-O2", "-Os"), steps: int = 5000) -> dict:
+    """The compliance sheet of the generated C on every emulated Cortex-M part of ``target``.
+
+    Instructions per control step (QEMU ``-icount``, mean, min and max over ``steps`` steps of a
+    recorded closed-loop run), stack of ``step``, flash, const and RAM per part and optimization
+    level, the toolchain's version lines, and the MISRA C:2012 required-rule findings outside
+    the shipped deviation record where cppcheck runs (:mod:`codegen.proof.compliance`). Plain
+    data: pass it to :func:`generate` (``compliance=``) or see ``codegen build --measure``.
+
+    Raises
+    ------
+    DesignError
+        ``opts`` or ``steps`` out of range, or a design without a plant to record the run on.
+    ToolchainError
+        The ARM toolchain or QEMU is missing.
+    """
+    return _measure(design, target, opts, steps)
+
+
+def _measure(design: Design, target: str, opts=("-O2", "-Os"), steps: int = 5000) -> dict:
+    from codegen.emit.compliance import SHEET_OPTS, SHEET_STEPS_RANGE
+    from codegen.proof.compliance import compliance_sheet
+
+    t = numeric_target(target, "target")
+    _design(design)
+    problems: list[Problem] = []
+    lo, hi = SHEET_STEPS_RANGE
+    if not isinstance(opts, (tuple, list)) or not opts or any(o not in SHEET_OPTS for o in opts):
+        problems.append(Problem("opts", opts, "one or more of '-O2', '-Os'", argument=True))
+    if isinstance(steps, bool) or not isinstance(steps, int) or not lo <= steps <= hi:
+        problems.append(Problem("steps", steps, f"an integer from {lo} to {hi} (control steps)", argument=True))
+    if design.plant_model is None:
+        problems.append(Problem("plant", Problem.MISSING,
+                                "a [plant] table (the measurement records a closed-loop run)"))
+    elif design.controller is None:
+        problems.append(Problem("controller", Problem.MISSING, "a [controller] table (the measurement records a "
+                                                               "closed-loop run)"))
+    if problems:
+        raise DesignError(problems)
+    return compliance_sheet(design, t.name, opts=tuple(opts), steps=steps)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import sys
 import warnings
 
 from codegen.version import __version__
-from codegen.errors import BuildError, DesignError, ToolchainError
+from codegen.errors import BuildError, DesignError, ToolchainError, VerdictError
 from codegen.fsfaults import fs_problem
 
 __all__ = ["main", "build_parser"]
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         for line in _cli_lines(exc, args._options):
             print(f"codegen {args.command}: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ToolchainError as exc:
+    except (ToolchainError, VerdictError) as exc:
         print(f"codegen {args.command}: {exc}", file=sys.stderr)
         return EXIT_FAIL
     except BrokenPipeError:  # `codegen design --json | head`

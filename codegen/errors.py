@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Problem", "DesignError", "BuildError", "ToolchainError"]
+__all__ = ["Problem", "DesignError", "BuildError", "ToolchainError", "VerdictError"]
 
 _MISSING = object()
 
@@ -92,6 +92,12 @@ class BuildError(ValueError):
 
     def lines(self) -> list[str]:
         return [str(self)]
+
+
+class VerdictError(RuntimeError):
+    """A computation that ended in a failed verdict rather than on bad input (the QFT synthesis
+    finding no admissible controller): one line ``field: got ..., expected ...``; the command line
+    prints it and exits 1."""
 
 
 class ToolchainError(RuntimeError):

@@ -7,11 +7,15 @@ to z = 1 for 16-bit coefficients.) Importable from every test: ``tests/`` is on 
 
 from __future__ import annotations
 
+import math
+import random
+
 import pytest
 
 from codegen.design import Design, load_design
 from codegen.emit.render import generate
 from codegen.errors import BuildError
+from codegen.tables import controller_tables
 
 
 def generate_or_skip(name: str, target: str) -> tuple[Design, dict[str, bytes]]:
@@ -21,3 +25,30 @@ def generate_or_skip(name: str, target: str) -> tuple[Design, dict[str, bytes]]:
         return design, generate(design, target)
     except BuildError as e:
         pytest.skip(f"{name} {target}: refused by the generator: {e}")
+
+
+def event_inputs(design, n: int, seed: int):
+    """References and raw sensor readings that provoke every event: NaN and infinite references
+    (float targets; the fixed ones get their reject code by the same conversion), references
+    beyond the range, readings far beyond the measured range, large steps that saturate."""
+    t = controller_tables(design)
+    lo, hi = t.reference_range
+    rng = random.Random(seed)
+    span = hi - lo
+    raw_max = (1 << t.counter_bits) - 1 if t.sensor_kind != "adc" else t.adc_max_code
+    out = []
+    for k in range(n):
+        phase = (k // 200) % 6
+        r = (lo, hi, 0.5 * (lo + hi), hi + span, lo - span, rng.uniform(lo, hi))[phase]
+        if k % 97 == 5:
+            r = math.nan
+        elif k % 131 == 7:
+            r = math.inf
+        if phase == 5:      # the sensor swinging between two far readings: large errors, saturated commands
+            raw = (raw_max // 3) if (k // 25) % 2 else raw_max - raw_max // 3
+        elif phase == 3:    # a runaway counter: a third of its range per step, the measured value leaves its range
+            raw = (k * (raw_max // 3)) % (raw_max + 1)
+        else:
+            raw = rng.randrange(0, raw_max + 1) if k % 53 == 0 else (k * 7) % (raw_max + 1)
+        out.append((r, raw))
+    return out

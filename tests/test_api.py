@@ -6,6 +6,7 @@ Issue 12, item 2. Run on every shipped design where the step applies.
 from __future__ import annotations
 
 import ast
+import json
 import re
 import subprocess
 import sys
@@ -201,7 +202,10 @@ def test_generate_write_and_build(tmp_path):
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == files
     assert codegen.write_files(files, folder) is False          # already holds them
     committed = ROOT / "generated" / "pendulum" / "float64"
-    assert {p.name: p.read_bytes() for p in committed.iterdir()} == files
+    # the committed folder carries its compliance sheet (codegen build --measure): the same files with it
+    sheet = json.loads((committed / "manifest.json").read_text()).get("compliance")
+    assert {p.name: p.read_bytes() for p in committed.iterdir()} == codegen.generate(d, "float64", compliance=sheet)
+    assert files["pendulum_f64.c"] == (committed / "pendulum_f64.c").read_bytes()   # the sheet changes no code
 
 
 def test_verify_and_simulate_return_results():

@@ -397,14 +397,15 @@ def test_baremetal_folders_follow_the_same_rules(tmp_path, capsys):
 
 
 def test_manifest_is_reproducible_and_verifiable(tmp_path):
+    # (the gantry crane: the committed pendulum folders also carry their measured compliance sheet)
     for sub in ("a", "b"):
-        assert main(["build", "--target", "q31", "--out", str(tmp_path / sub)]) == 0
-    one = (tmp_path / "a" / "pendulum" / "q31" / MANIFEST).read_bytes()
-    assert one == (tmp_path / "b" / "pendulum" / "q31" / MANIFEST).read_bytes()
-    assert one == (ROOT / "generated" / "pendulum" / "q31" / MANIFEST).read_bytes()
+        assert main(["build", "--design", "builtin:gantry_crane", "--target", "q31", "--out", str(tmp_path / sub)]) == 0
+    one = (tmp_path / "a" / "gantry_crane" / "q31" / MANIFEST).read_bytes()
+    assert one == (tmp_path / "b" / "gantry_crane" / "q31" / MANIFEST).read_bytes()
+    assert one == (ROOT / "generated" / "gantry_crane" / "q31" / MANIFEST).read_bytes()
     if shutil.which("sha256sum"):
-        subprocess.run(["sha256sum", "--quiet", "--strict", "-c", MANIFEST], cwd=tmp_path / "a" / "pendulum" / "q31",
-                       check=True)
+        subprocess.run(["sha256sum", "--quiet", "--strict", "-c", MANIFEST],
+                       cwd=tmp_path / "a" / "gantry_crane" / "q31", check=True)
 
 
 def test_check_compares_the_manifest(tmp_path, capsys):

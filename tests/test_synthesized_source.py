@@ -285,15 +285,17 @@ def test_a_synthesis_that_misses_a_spec_is_refused(fresh_cache, tmp_path, capsys
 
 def test_a_synthesis_without_a_solution_is_one_line(cache, monkeypatch):
     def none(*a, **k):
-        raise qsyn.SynthesisError("no allowed and stabilizing gain for structure {...} (round 1)")
+        raise qsyn.SynthesisError("qft.synthesis: got the structure {...}, expected ... (round 1: why)",
+                                  "no sampled shape with the gain 0.01 makes every plant's closed loop stable")
 
     monkeypatch.setattr(qsyn, "synthesize", none)
     bare = load_design(NAME, resolve=False)
     with pytest.raises(DesignError) as err:
         resolve_sources(bare, use_cache=False)
-    assert err.value.lines() == ["controller.source: got 'synthesized', expected a [qft.synthesis] structure the QFT "
-                                 "loop shaping can stabilize (no allowed and stabilizing gain for structure {...} "
-                                 "(round 1))"]
+    structure = bare.qft.synthesis.structure.to_dict()
+    assert err.value.lines() == [f"controller.source: got 'synthesized', expected a [qft.synthesis] structure "
+                                 f"{structure} that admits a controller (no sampled shape with the gain 0.01 makes "
+                                 f"every plant's closed loop stable)"]
 
 
 def test_q15_refuses_the_synthesized_prefilter_with_the_reason(design):

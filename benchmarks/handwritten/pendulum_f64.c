@@ -17,8 +17,19 @@
 uint32_t hand_step(pendulum_state_f64_t *s, double reference_m, uint32_t encoder_count);
 
 /* One stage of the shaper, unrolled by hand: newest sample at head, taps at the constant delays
- * D1..D4 (the first tap has delay 0 and reads the input itself), amplitudes A0..A4. */
+ * D1..D4 (the first tap has delay 0 and reads the input itself), amplitudes A0..A4.
+ * With PENDULUM_HAND_MIRRORED defined (the benchmark defines it for shaper.layout = "mirrored"),
+ * the floor of the mirrored layout: each delay line holds 2 L samples, the input is stored at head
+ * and head + L, and the sample D old is line[head + L - D], read without a wrap test. */
+#if defined(PENDULUM_HAND_MIRRORED)
+#define TAP(D, A) ((A) * newest[L - (D)])
+#define STORE_MIRROR_AND_BASE() line[head + L] = v; const double *const newest = &line[head]
+#define LINE_COPIES 2u
+#else
 #define TAP(D, A) ((A) * line[head >= (D) ? head - (D) : head + (L - (D))])
+#define STORE_MIRROR_AND_BASE() (void)0
+#define LINE_COPIES 1u
+#endif
 #define STAGE(OFFSET, H, L_, D1, D2, D3, D4, K)                                                   \
     do {                                                                                         \
         double *const line = s->shaper_buf + (OFFSET);                                            \
@@ -30,6 +41,7 @@ uint32_t hand_step(pendulum_state_f64_t *s, double reference_m, uint32_t encoder
         }                                                                                        \
         s->shaper_head[H] = (uint16_t)head;                                                      \
         line[head] = v;                                                                          \
+        STORE_MIRROR_AND_BASE();                                                                          \
         acc = shaper_amps[K] * v;                                                                \
         acc = acc + TAP(D1, shaper_amps[K + 1]);                                                 \
         acc = acc + TAP(D2, shaper_amps[K + 2]);                                                 \
@@ -86,8 +98,8 @@ uint32_t hand_step(pendulum_state_f64_t *s, double reference_m, uint32_t encoder
         s->shaper_settle--;
     }
     STAGE(0u, 0, 1968u, 983u, 984u, 1966u, 1967u, 0);
-    STAGE(1968u, 1, 561u, 279u, 280u, 559u, 560u, 5);
-    STAGE(2529u, 2, 320u, 159u, 160u, 318u, 319u, 10);
+    STAGE(LINE_COPIES * 1968u, 1, 561u, 279u, 280u, 559u, 560u, 5);
+    STAGE(LINE_COPIES * 2529u, 2, 320u, 159u, 160u, 318u, 319u, 10);
     s->shaped = v;
     if (s->shaper_enabled) {
         r = v;

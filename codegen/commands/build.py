@@ -4,7 +4,9 @@
 bare-metal test image's sources (vector table, linker script, semihosting trace
 driver, Makefile with the mandatory flags) with the trace adapter of this design:
 a starting point for bringing the controller up on a board, and what
-``codegen verify --on qemu`` builds.
+``codegen verify --on qemu`` builds. ``--measure`` measures the generated C on those
+parts first and writes the compliance sheet (:mod:`codegen.proof.compliance`) into the
+header and the manifest; ``codegen check`` takes a committed sheet as data.
 """
 
 from __future__ import annotations
@@ -30,16 +32,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--baremetal", action="store_true",
                    help="also write OUT/<design>/<target>-baremetal/<machine>/: the bare-metal test image sources")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    p.add_argument("--measure", action="store_true",
+                   help="also measure the C on the target's emulated Cortex-M parts (instructions per step, stack, "
+                        "flash, RAM; MISRA findings where cppcheck runs) and write that compliance sheet into the "
+                        "header and manifest.json (needs the ARM toolchain and QEMU; seconds per part)")
 
 
-def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, dict[str, bytes]]:
+def _baremetal_files(design, target: str, files: dict[str, bytes], machines) -> dict[str, dict[str, bytes]]:
     from codegen import targets
     from codegen.emit.writer import read_tree
     from codegen.proof.cortex_m import adapter_files
 
     out = {}
     adapter = {k: v.encode() for k, v in adapter_files(design, target).items()}
-    for machine in numeric_target(target).parts:
+    for machine in machines:
         with tempfile.TemporaryDirectory() as tmp:
             targets.write_image_sources(machine, tmp)
             harness = read_tree(Path(tmp))
@@ -48,9 +54,16 @@ def _baremetal_files(design, target: str, files: dict[str, bytes]) -> dict[str, 
 
 
 def _folders(args, design) -> tuple[Path, dict[str, Path]]:
-    """The target folder and, with ``--baremetal``, {machine: image folder}."""
+    """The target folder and, with ``--baremetal``, {machine: image folder}: each part of the target, or
+    the part that runs the same code on a roomier board when the state does not fit (``m0-an385``)."""
+    from codegen import targets
+    from codegen.emit.render import render_context
+
     root = Path(args.out) / design.name
-    machines = numeric_target(args.target).parts if args.baremetal else ()
+    machines: tuple[str, ...] = ()
+    if args.baremetal:
+        state = render_context(design, args.target)["state_bytes"]
+        machines = tuple(targets.part_with_room(m, state) for m in numeric_target(args.target).parts)
     return root / args.target, {m: root / f"{args.target}-baremetal" / m for m in machines}
 
 
@@ -64,14 +77,19 @@ def run(args, out) -> int:
     for f in (folder, *machine_folders.values()):   # refuse a foreign or unwritable folder before any work
         check_destination(f, force=args.force, option="--out")
     # everything is computed before anything is written; the writer adds the manifest itself
-    files = {k: v for k, v in api.generate(design, args.target).items() if k != MANIFEST}
-    extra = _baremetal_files(design, args.target, files) if args.baremetal else {}
+    sheet = api.measure(design, args.target) if args.measure else None
+    files = {k: v for k, v in api.generate(design, args.target, compliance=sheet).items() if k != MANIFEST}
+    extra = _baremetal_files(design, args.target, files, machine_folders) if args.baremetal else {}
     changed = write_tree(folder, files, force=args.force, option="--out")
     print(f"{folder}: {len(files)} files {'written' if changed else 'unchanged'}")
+    parts = numeric_target(args.target).parts
     for machine, tree in extra.items():
         sub = machine_folders[machine]
         changed = write_tree(sub, tree, force=args.force, option="--out")
         sources = " ".join(sorted(n for n in tree if n.endswith(".c") and n != "main.c"))
+        replaced = ", ".join(p for p in parts if p not in machine_folders)
+        instead = "" if machine in parts else (f" (instead of {replaced}: the state does not fit that board's RAM; "
+                                                f"the same code)")
         print(f"{sub}: {len(tree)} files {'written' if changed else 'unchanged'}; build with "
-              f"make SOURCES=\"{sources}\"")
+              f"make SOURCES=\"{sources}\"{instead}")
     return 0

@@ -8,6 +8,8 @@ Which designs: the one ``--design`` names; without it, the default design
 ``--out`` (``OUT/<design name>/``), so CI's plain ``codegen check`` covers every
 committed folder.
 
+A folder built with ``--measure`` is regenerated with its committed compliance sheet (the
+measurement is data, like a synthesis record: the check does not re-run QEMU).
 A design with a synthesized G or F (``source = "synthesized"``) is resolved
 with the committed ``synthesized.json`` as the result when it belongs to the
 design (same design hash, generator version and settings): the committed
@@ -72,10 +74,38 @@ def _diff(folder: Path, want: dict[str, bytes], have: dict[str, bytes]) -> int:
     return stale
 
 
+def _committed_sheet(files: dict[str, bytes], folder: Path) -> dict | None:
+    """The compliance sheet of a committed manifest (``codegen build --measure``), taken as data:
+    the check regenerates the folder with it rather than measuring again. A malformed sheet is
+    bad input (one line naming the manifest); an unreadable manifest is left to the diff."""
+    import json
+
+    from codegen.emit.compliance import check_sheet
+    from codegen.errors import BuildError
+
+    if "manifest.json" not in files:
+        return None
+    try:
+        doc = json.loads(files["manifest.json"])
+    except (ValueError, RecursionError):
+        return None
+    sheet = doc.get("compliance") if isinstance(doc, dict) else None
+    if sheet is None:
+        return None
+    from codegen.proof.compliance import check_sheet_parts
+
+    try:
+        check_sheet_parts(check_sheet(sheet), folder.name)
+        return sheet
+    except BuildError as exc:
+        raise BuildError(f"{folder / 'manifest.json'}: {exc}") from None
+
+
 def run(args, out) -> int:
     from codegen.design import design_argument
     from codegen.design.synthesis_record import RECORD_FILE
     from codegen.design.synthesized import resolve_sources
+    from codegen.emit.compliance import code_digest
     from codegen.emit.render import generate
     from codegen.emit.writer import read_tree, with_manifest
     from codegen.errors import BuildError
@@ -84,7 +114,7 @@ def run(args, out) -> int:
     root = Path(args.out)
     stale = 0
     summary = []
-    stale_designs: list[str] = []
+    stale_designs: list[tuple[str, str]] = []
     for design in _designs(args.design, root):
         stale_before = stale
         folders = {t: root / design.name / t for t in TARGETS}
@@ -92,9 +122,10 @@ def run(args, out) -> int:
         committed = next((have[t][RECORD_FILE] for t in TARGETS if RECORD_FILE in have[t]), None)
         design = resolve_sources(design, committed=committed)
         built = []
+        sheets = {t: _committed_sheet(have[t], folders[t]) for t in TARGETS}   # malformed: bad input, not staleness
         for target in TARGETS:
             try:
-                want = with_manifest(generate(design, target))
+                want = with_manifest(generate(design, target, compliance=sheets[target]))
             except BuildError as exc:
                 if have[target]:
                     stale += 1
@@ -104,13 +135,19 @@ def run(args, out) -> int:
                     print(f"{design.name} {target}: not built, the generator refuses it: {exc}")
                 continue
             stale += _diff(folders[target], want, have[target])
+            sheet = sheets[target]
+            if sheet is not None and sheet["code_sha256"] != code_digest(generate(design, target)):
+                stale += 1
+                print(f"stale: {folders[target]}: its compliance sheet was measured on other code than this "
+                      f"generator writes; measure again with --measure")
             built.append(target)
         summary.append((design.name, built))
         if stale > stale_before:
             arg = design_argument(design.source)
-            stale_designs.append(f"--design {arg} " if arg else "")
+            measure = " --measure" if any(s is not None for s in sheets.values()) else ""
+            stale_designs.append((f"--design {arg} " if arg else "", measure))
     if stale:
-        builds = "; ".join(f"`codegen build {d}--target T --out {args.out}`" for d in stale_designs)
+        builds = "; ".join(f"`codegen build {d}--target T --out {args.out}{m}`" for d, m in stale_designs)
         print(f"{args.out}/ is stale: {stale} file(s); run {builds} for each target and commit")
         return 1
     if len(summary) == 1:

@@ -347,7 +347,7 @@ def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
         r.raw("limit_db", default=None)
         r.raw("weight", default=None)
     elif has_w:
-        weight = read_tf(r.section("weight"))
+        weight = read_tf(r.section("weight"), proper=False)   # a magnitude bound needs no proper W
         limit = Limit(weight=weight) if weight is not None else None
     else:
         value = r.number("limit_db", unit="dB", ge=-300, le=300)

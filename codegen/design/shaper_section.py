@@ -10,6 +10,8 @@ Fields (units in the names; defaults in brackets)::
     period_s = 0.001                # s, a whole multiple of sampling.control_period_s [control period]
     grid_method = "exact"           # "nearest" | "linear" | "exact"                 ["exact"]
     structure = "cascade"           # "sparse" (convolved taps) | "cascade" (per-mode stages) ["cascade"]
+    layout = "compact"              # "compact" (one delay line per stage, index wrap per tap) |
+                                    # "mirrored" (each sample stored twice: no wrap, 2x the RAM) ["compact"]
     max_buffer_samples = 4096       # samples of delay-line memory the shaper may use [4096]
 
     [shaper.options]                # parameters of the types that have any
@@ -39,10 +41,15 @@ from codegen.shaper.family import TYPE_NAMES, ShaperOptions
 from codegen.shaper.grid import GRID_METHODS
 from codegen.shaper.modes import MODE_SOURCES, ShaperMode
 
-__all__ = ["ShaperSpec", "RobustnessSpec", "parse_shaper", "STRUCTURES", "DEFAULT_CANDIDATES",
+__all__ = ["ShaperSpec", "RobustnessSpec", "parse_shaper", "STRUCTURES", "LAYOUTS", "DEFAULT_CANDIDATES",
            "PERIOD_RELATIVE_TOLERANCE"]
 
 STRUCTURES = ("sparse", "cascade")
+LAYOUTS = ("compact", "mirrored")
+"""How the generated C stores a stage's delay line of ``length`` samples: ``"compact"`` in
+``length`` samples, each tap's index wrapped at ``length``; ``"mirrored"`` in ``2 * length``
+samples, every input written at ``head`` and ``head + length`` so that every tap reads
+``head + length - delay`` with no wrap (RAM for speed; the arithmetic and outputs are the same)."""
 DEFAULT_CANDIDATES = ("zv", "mzv", "zvd", "ei", "zvdd", "2hump_ei", "3hump_ei")
 PERIOD_RELATIVE_TOLERANCE = 1e-9
 """period_s / control_period_s may differ from a whole number by this fraction of it (-)."""
@@ -92,8 +99,11 @@ class ShaperSpec:
         ``"nearest"``, ``"linear"`` or ``"exact"``.
     structure : str
         ``"sparse"`` or ``"cascade"``: the form the code generator emits.
+    layout : str
+        ``"compact"`` or ``"mirrored"`` (:data:`LAYOUTS`): how the C stores the delay lines.
     max_buffer_samples : int
-        Largest delay-line memory (samples) the chosen structure may need.
+        Largest delay-line memory (samples) the chosen structure and layout may need (the
+        mirrored layout stores each sample twice).
     robustness : RobustnessSpec
     """
 
@@ -106,6 +116,7 @@ class ShaperSpec:
     options: ShaperOptions = field(default_factory=ShaperOptions)
     grid_method: str = "exact"
     structure: str = "cascade"
+    layout: str = "compact"
     max_buffer_samples: int = 4096
     robustness: RobustnessSpec = field(default_factory=RobustnessSpec)
 
@@ -220,12 +231,14 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
             decimation = int(k)
     method = r.string("grid_method", default="exact", choices=GRID_METHODS)
     structure = r.string("structure", default="cascade", choices=STRUCTURES)
+    layout = r.string("layout", default="compact", choices=LAYOUTS)
     max_buffer = r.integer("max_buffer_samples", unit="samples", default=4096, ge=1, le=1 << 24)
     options = _parse_options(r.section("options", required=False))
     robustness = _parse_robustness(r.section("robustness", required=False))
     if (source is None or modes is None or types is None or period is None or decimation is None or method is None
-            or structure is None or max_buffer is None or options is None or robustness is None):
+            or structure is None or layout is None or max_buffer is None or options is None or robustness is None):
         return None
     return ShaperSpec(period_s=period, decimation=decimation, mode_source=source, explicit_modes=modes,
                       types=types, types_is_list=bool(types_is_list), options=options, grid_method=method,
-                      structure=structure, max_buffer_samples=max_buffer, robustness=robustness)
+                      structure=structure, layout=layout, max_buffer_samples=max_buffer,
+                      robustness=robustness)

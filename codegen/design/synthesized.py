@@ -184,8 +184,10 @@ def _synthesize(design: Design) -> SynthesisRecord:
         try:
             syn = qsyn.synthesize(problem, design_prefilter_too=design.prefilter_source == "synthesized")
         except qsyn.SynthesisError as exc:
-            raise DesignError(Problem("controller.source", "synthesized", f"a [qft.synthesis] structure the QFT loop "
-                                                                          f"shaping can stabilize ({exc})")) from None
+            structure = problem.synthesis.structure.to_dict()
+            raise DesignError(Problem("controller.source", "synthesized",
+                                      f"a [qft.synthesis] structure {structure} that admits a controller "
+                                      f"({exc.why})")) from None
         # syn.check is the dense check of (G, F=syn.F); with the file's F it still holds: F enters
         # only the tracking spec, which a synthesized G is not judged on (the file's F is the user's)
         G, chk = syn.G, syn.check

@@ -18,14 +18,16 @@ from codegen.design import Design
 from codegen.design.hardware_section import hardware_signals
 from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.hardware import actuator_doc, hw_names, period_integers, sensor_doc
-from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
+from codegen.emit.float_context import UNROLL_MAX_TAPS
+from codegen.emit.layout import (BUFFER_NOTE, Field, check_shaper_fits, layout_context, order_fields, stage_taps,
+                                 struct_size)
 from codegen.emit.literals import c_double, c_int
 from codegen.tables.fixed import FIXED_EVENT_COUNTERS, FIXED_STATUS_BITS, FixedTables
 
 __all__ = ["fixed_context", "fixed_render_context", "check_quantized_loop", "RUNTIME_VERSION", "RUNTIME_FIXED_VERSION",
            "C_STRUCT_SIZES"]
 
-RUNTIME_VERSION = 2
+RUNTIME_VERSION = 3
 RUNTIME_FIXED_VERSION = 1
 
 # sizeof of the runtime's structs (cg_runtime.h), natural alignment.
@@ -74,7 +76,8 @@ def _state_fields(ft: FixedTables, names: dict) -> list[Field]:
         fields.append(Field(d, "ctl_w", 1, "integrator state: the command before the limit (command format)"))
     if ft.shaper is not None:
         fields += [
-            _ArrayField(d, "shaper_buf", ft.shaper.buffer_samples, "shaper delay lines, all stages (reference format)"),
+            _ArrayField(d, "shaper_buf", ft.shaper.memory_samples,
+                        f"shaper delay lines, all stages (reference format){BUFFER_NOTE[ft.shaper.layout]}"),
             _ArrayField("uint16_t", "shaper_head", len(ft.shaper.stages), "newest sample of each delay line"),
         ]
     fields += sensor_fields(ft.base, d, position_t, counter_t, "position format")
@@ -169,17 +172,24 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
     amps: list[str] = []
     shifts: list[int] = []
     buf = 0
+    lay = layout_context(sh)
     for st in sh.stages:
-        stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length})
+        taps = stage_taps(len(delays), st.delays, st.length)
+        stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length,
+                       "taps": taps, "shift": st.shift, "unrolled": len(st.delays) <= UNROLL_MAX_TAPS})
         delays.extend(int(x) for x in st.delays)
         amps.extend(c_int(a, d, "shaper tap amplitude") for a in st.amps)
         shifts.append(st.shift)
-        buf += st.length
+        buf += lay["copies"] * st.length
     rows = [", ".join(amps[i:i + 6]) + ("," if i + 6 < len(amps) else "") for i in range(0, len(amps), 6)]
     period_ms = ft.base.period_s * sh.decimation * 1e3
     summary = (f"{sh.structure}, {len(sh.stages)} stage(s), {len(delays)} taps, a sample every "
-               f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line")
+               f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line{lay['note']}")
     return {"structure": sh.structure, "decimation": sh.decimation, "stages": stages, "delays": delays,
+            **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")},
+            # the unrolled mirrored stages' accumulator and helpers (cg_q31_kernels.inc / cg_q15_kernels.inc)
+            "acc_type": f"int{ft.target.acc_bits}_t",
+            "bias_fn": f"cg_round_bias{ft.target.acc_bits}_inl", "asr_fn": f"cg_asr{ft.target.acc_bits}",
             "amp_rows": rows, "shifts": shifts, "summary": summary, "taps": len(delays), "buffer_samples": buf,
             "span": sh.span_samples}
 

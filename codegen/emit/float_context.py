@@ -12,7 +12,8 @@ from codegen.design import Design
 from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.hardware import (GAIN_FIELD, ZERO_FIELD, actuator_doc, float_formula, hw_names, sensor_constant,
                                    period_integers, sensor_doc)
-from codegen.emit.layout import Field, check_shaper_fits, order_fields, struct_size
+from codegen.emit.layout import (BUFFER_NOTE, SIZES, Field, check_shaper_fits, layout_context, order_fields,
+                                 stage_taps, struct_size)
 from codegen.emit.literals import c_real, round_to
 from codegen.numeric import numeric_target
 from codegen.reference.float_ref import section_form
@@ -20,7 +21,7 @@ from codegen.tables import EVENT_COUNTERS, STATUS_BITS, ControllerTables
 
 __all__ = ["float_context", "sensor_fields", "status_fields", "events_context", "RUNTIME_VERSION"]
 
-RUNTIME_VERSION = 2
+RUNTIME_VERSION = 3
 
 
 
@@ -42,7 +43,8 @@ def _state_fields(tables: ControllerTables, ctype: str, names: dict) -> list[Fie
         fields.append(Field(ctype, "ctl_w", 1, f"controller integrator state: the command before the limit ({iu})"))
     if tables.shaper is not None:
         fields += [
-            Field(ctype, "shaper_buf", tables.shaper.buffer_samples, f"shaper delay lines, all stages ({mu})", True),
+            Field(ctype, "shaper_buf", tables.shaper.memory_samples,
+                  f"shaper delay lines, all stages ({mu}){BUFFER_NOTE[tables.shaper.layout]}", True),
             Field("uint16_t", "shaper_head", len(tables.shaper.stages), "newest sample of each delay line", True),
         ]
     fields += sensor_fields(tables, ctype, position_t, counter_t, mu)
@@ -133,6 +135,29 @@ GCC duplicates an unrolled stage's wrap paths (code quadratic in the taps: the e
 form's 81 taps took 27 KB of flash), and past a few dozen taps the loop's cost per tap is close."""
 
 
+LOAD_OFFSET_BYTES = 1020
+"""Largest immediate offset of a floating-point load on ARMv7-M (``vldr``: 0 to 1020 bytes in
+words): taps of a mirrored stage within this of one base pointer cost one load each."""
+
+
+def _tap_bases(taps: list[dict], word_bytes: int) -> list[dict]:
+    """The base pointers of a mirrored stage: its delayed taps (in ``line[head + wrap]``) grouped
+    so that each group lies within :data:`LOAD_OFFSET_BYTES` of its base, the smallest ``wrap``
+    of the group (or ``head`` itself, index 0, for the group within reach of it); sets ``base``
+    (the pointer's name) and ``off`` (elements past it) on each tap.
+
+    A hand-writer's "paired taps": GCC forms every ``line + head + constant`` address on its
+    own (two additions per tap), but reads taps near one pointer with immediate offsets."""
+    span = LOAD_OFFSET_BYTES // word_bytes
+    bases: list[dict] = []
+    for t in sorted((t for t in taps if t["delay"] != 0), key=lambda t: t["wrap"]):
+        if not bases or t["wrap"] - bases[-1]["index"] > span:
+            # taps within reach of line + head itself read from it (the address the input was stored at)
+            bases.append({"name": f"q{len(bases)}", "index": 0 if t["wrap"] <= span else t["wrap"]})
+        t["base"], t["off"] = bases[-1]["name"], t["wrap"] - bases[-1]["index"]
+    return bases
+
+
 def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dict | None:
     sh = tables.shaper
     if sh is None:
@@ -142,21 +167,22 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
     delays: list[int] = []
     amps: list[str] = []
     buf = 0
+    lay = layout_context(sh)
     for st in sh.stages:
-        # (index into shaper_delays/amps, delay, length - delay) per tap: the unrolled stage in the .c.
-        taps = [{"k": len(delays) + j, "delay": int(d), "wrap": st.length - int(d)} for j, d in enumerate(st.delays)]
+        taps = stage_taps(len(delays), st.delays, st.length)
+        bases = _tap_bases(taps, SIZES[ctype]) if lay["mirrored"] else []
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length,
-                       "taps": taps, "unrolled": len(st.delays) <= UNROLL_MAX_TAPS})
+                       "taps": taps, "bases": bases, "unrolled": len(st.delays) <= UNROLL_MAX_TAPS})
         delays.extend(int(d) for d in st.delays)
         amps.extend(c_real(a, ctype, "shaper tap amplitude") for a in st.amplitudes)
-        buf += st.length
+        buf += lay["copies"] * st.length
     rows = [", ".join(amps[i:i + 4]) + ("," if i + 4 < len(amps) else "") for i in range(0, len(amps), 4)]
     period_ms = tables.period_s * sh.decimation * 1e3
     summary = (f"{sh.structure}, {len(sh.stages)} stage(s), {len(delays)} taps, a sample every "
-               f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line")
+               f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line{lay['note']}")
     return {"structure": sh.structure, "decimation": sh.decimation, "stages": stages, "delays": delays,
-            "amps": amps, "amp_rows": rows, "summary": summary, "taps": len(delays), "buffer_samples": buf,
-            "span": sh.span_samples}
+            **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")}, "amps": amps, "amp_rows": rows,
+            "summary": summary, "taps": len(delays), "buffer_samples": buf, "span": sh.span_samples}
 
 
 ANTI_WINDUP_RUNTIME_VERSION = 1
@@ -273,8 +299,6 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
 def _const_table_bytes(tables: ControllerTables, ctype: str, shaper: dict | None, n_scalars: int) -> int:
     """Bytes of the const objects the generated .c defines (an upper bound of its .rodata:
     the compiler may fold the scalar constants into instructions)."""
-    from codegen.emit.layout import SIZES
-
     r = SIZES[ctype]
     sections = len(tables.prefilter.sections) + len(tables.controller_rest)
     total = (5 * sections + 2 * sections + n_scalars) * r

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 from codegen.errors import BuildError
 
-__all__ = ["Field", "SIZES", "order_fields", "struct_size", "SHAPER_INDEX_MAX", "check_shaper_fits"]
+__all__ = ["Field", "SIZES", "order_fields", "struct_size", "SHAPER_INDEX_MAX", "check_shaper_fits", "stage_taps",
+           "layout_context", "BUFFER_NOTE"]
 
 SHAPER_INDEX_MAX = (1 << 16) - 1
 """Largest shaper tick count, delay, delay-line length and offset: the state's ``shaper_tick`` and
@@ -114,10 +115,35 @@ def check_shaper_fits(design, shaper, control_period_s: float) -> None:
         raise BuildError(f"shaper.period_s: got {design.shaper.period_s:g}, expected at most {top} control periods of "
                          f"sampling.control_period_s = {control_period_s:g} s ({top * control_period_s:g} s): the "
                          f"generated C counts them in a uint16_t, this is {shaper.decimation}")
-    buffer = sum(st.length for st in shaper.stages)
+    buffer = shaper.memory_samples
     taps = sum(len(st.delays) for st in shaper.stages)
     longest = max((max(st.delays, default=0) for st in shaper.stages), default=0)
     if max(buffer, taps, longest) > top:
         raise BuildError(f"shaper.max_buffer_samples: got {design.shaper.max_buffer_samples}, expected at most {top}: "
                          f"this shaper needs {buffer} samples of delay line and the generated C indexes them with "
-                         f"uint16_t; lengthen shaper.period_s")
+                         f"uint16_t; lengthen shaper.period_s"
+                         + (" or choose shaper.layout = 'compact' (half the samples)"
+                            if shaper.layout == "mirrored" else ""))
+
+
+BUFFER_NOTE = {"compact": "", "mirrored": "; mirrored: each stage's samples twice"}
+"""What the state member's comment adds for a delay-line layout."""
+
+
+def stage_taps(first: int, delays, length: int) -> list[dict]:
+    """A stage's taps as the templates unroll them: ``k`` (index into the delay and amplitude
+    tables), ``delay`` and ``wrap`` = ``length - delay`` (the compact layout's wrapped index, the
+    mirrored layout's offset from ``head``), in shaper samples."""
+    return [{"k": first + j, "delay": int(d), "wrap": length - int(d)} for j, d in enumerate(delays)]
+
+
+def layout_context(shaper) -> dict:
+    """The delay-line layout's part of a shaper context, the same for the float and fixed targets:
+    the runtime kernels that run it and the summary's note."""
+    from codegen.tables.controller import line_copies
+
+    mirrored = shaper.layout == "mirrored"
+    suffix = "_mirrored" if mirrored else ""
+    return {"layout": shaper.layout, "mirrored": mirrored, "copies": line_copies(shaper.layout),
+            "kernel": f"cg_shaper_step{suffix}", "fill": f"cg_shaper_fill{suffix}",
+            "note": " (mirrored layout: each sample stored twice, no index wrap)" if mirrored else ""}

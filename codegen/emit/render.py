@@ -23,6 +23,7 @@ from functools import cache
 import jinja2
 
 from codegen.design import Design
+from codegen.emit.compliance import check_sheet, compliance_doc
 from codegen.emit.ctext import source_label
 from codegen.emit.literals import fit_int
 from codegen.errors import BuildError
@@ -105,16 +106,22 @@ def api_section(header: str) -> str:
     return header[start:end]
 
 
-def generate(design: Design, target: str, tables: ControllerTables | None = None) -> dict[str, bytes]:
+def generate(design: Design, target: str, tables: ControllerTables | None = None, *,
+             compliance: dict | None = None) -> dict[str, bytes]:
     """All files of ``DIR/<design>/<target>/`` as {name: bytes}.
 
     A design with a synthesized G or F also gets ``synthesized.json``, the synthesis record
     (:class:`codegen.design.synthesized.SynthesisRecord`), and says so in the header's provenance block.
+    ``compliance``, a measured sheet (:func:`codegen.proof.compliance.compliance_sheet`), goes into
+    the header's comment and the manifest (it changes no code).
     """
     if not design.resolved:
         raise BuildError("design: got a design with an unresolved synthesized controller or prefilter, expected one "
                          "resolved by codegen.design.synthesized.resolve_sources (load_design does it)")
     ctx = render_context(design, target, tables)
+    if compliance is not None:
+        check_sheet(compliance, ctx)
+    ctx["compliance_doc"] = compliance_doc(ctx, compliance)
     env = _env()
     family = ctx.get("family", "float")
     files: dict[str, str] = {
@@ -139,6 +146,8 @@ def generate(design: Design, target: str, tables: ControllerTables | None = None
         "sizes": {"state_bytes": ctx["state_bytes"], "const_table_bytes": ctx["const_table_bytes"]},
         "context": ctx,
     }
+    if compliance is not None:
+        manifest["compliance"] = compliance
     if design.synthesis is not None:
         manifest["design"]["sources"] = {"controller": design.controller_source, "prefilter": design.prefilter_source}
     out["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()

@@ -144,6 +144,6 @@ def host_step_cost(design, target: str, steps: int = 1_000_000, trace_steps: int
         "generated_state_bytes": ctx["state_bytes"],
         "generated_const_table_bytes": ctx["const_table_bytes"],
         # The dense baseline keeps the generated state minus its shaper lines, plus its registers and table.
-        "dense_ram_bytes": ctx["state_bytes"] - word * tables.shaper.buffer_samples + word * dense_len,
+        "dense_ram_bytes": ctx["state_bytes"] - word * tables.shaper.memory_samples + word * dense_len,
         "dense_const_bytes": word * dense_len,
     }

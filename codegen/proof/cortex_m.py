@@ -322,6 +322,9 @@ class ControllerFigures:
 
     Attributes
     ----------
+    machine : str
+        The part measured (``m0-an385`` stands in for ``m0`` when the state does not fit the
+        micro:bit: the same ARMv6-M code, the same counts).
     instructions_per_step : float
         Mean executed instructions of one control step (QEMU ``-icount``: instructions,
         not cycles), the adapter's record handling subtracted.
@@ -371,6 +374,9 @@ class TargetRun:
 
     Attributes
     ----------
+    machine : str
+        The part that ran the trace: the one asked for, or ``m0-an385`` when the state does not
+        fit the micro:bit's 16 KiB (:func:`codegen.targets.part_with_room`; same code and counts).
     records, steps : int
     mismatches_vs_reference, mismatches_vs_host : int
         Output records that differ from the Python reference's and from the host twin's.
@@ -424,6 +430,8 @@ def build_target_image(design: Design, target: str, machine: str, opt: str, work
     sources = controller + [src_dir / "trace_adapter.c"]
     if variant == "dense":
         sources.append(src_dir / "dense_baseline.c")
+    # a state too large for the part's board (the micro:bit's 16 KiB) runs the same code on a roomier one
+    machine = targets.part_with_room(machine, ctx["state_bytes"])
     image = targets.build_image(machine, sources, [src_dir], opt=opt, extra_cflags=extra_cflags,
                                 build_dir=Path(work) / "build")
     return image, sources, controller, ctx
@@ -440,7 +448,8 @@ def run_on_target(design: Design, target: str, machine: str, opt: str, trace: Tr
     host = targets.build_host(sources, [Path(work) / "src"], opt=opt, extra_cflags=extra_cflags)
     host_out = targets.run_trace_host(host, data, timeout=900.0)
     size = struct.calcsize(trace.record_format)
-    return TargetRun(target, machine, opt, len(trace.records), trace.steps,
+    # image.part: the part that ran it (m0-an385 for a state too large for the micro:bit)
+    return TargetRun(target, image.part.name, opt, len(trace.records), trace.steps,
                      _count_mismatches(got, expected, size), _count_mismatches(got, host_out, size))
 
 
@@ -501,9 +510,9 @@ def measure_figures(design: Design, target: str, machine: str, opt: str, trace: 
         word = SIZES[ctx.get("ctype") or ctx["dtype"]]
         shaper_tables = controller_tables(design).shaper
         assert shaper_tables is not None    # a dense variant is built only for a design with a shaper
-        state = state - word * shaper_tables.buffer_samples
+        state = state - word * shaper_tables.memory_samples
     return ControllerFigures(
-        target=target, machine=machine, opt=opt, variant=variant,
+        target=target, machine=image.part.name, opt=opt, variant=variant,
         instructions_per_step=float(net.mean()), instructions_min=int(net.min()), instructions_max=int(net.max()),
         adapter_instructions=adapter,
         flash_bytes=sizes["text"] + sizes["rodata"] + sizes["data"] + sizes["other"], const_bytes=sizes["rodata"],

@@ -19,7 +19,7 @@ import numpy as np
 
 from codegen.qft.intervals import covered, quadratic_forbidden, union_intervals
 from codegen.qft.problem import QftProblem, db
-from codegen.qft.specs import ConstraintTable, constraint_coefficients
+from codegen.qft.specs import ConstraintTable, constraint_coefficients, search_tightening_db
 from codegen.qft.templates import Templates, compute_templates
 
 __all__ = ["Bounds", "compute_bounds", "forbidden_pieces"]
@@ -190,7 +190,8 @@ def compute_bounds(problem: QftProblem, *, frequencies=None, phases_deg=None, po
     specs : iterable of str, optional
         Spec names to include; default all.
     tighten_db : float
-        Tighten every limit by this much (dB).
+        Tighten every limit by this much (dB), a tracking spec's by at most a fraction of its spread
+        (:func:`codegen.qft.specs.search_tightening_db`, as the synthesis search does).
 
     Returns
     -------
@@ -204,7 +205,8 @@ def compute_bounds(problem: QftProblem, *, frequencies=None, phases_deg=None, po
     chosen = [s for s in problem.specs if specs is None or s.kind in set(specs)]
     per_spec, tables = {}, {}
     for spec in chosen:
-        table = constraint_coefficients(spec, w, tpl.response, tpl.nominal, H, tighten_db=tighten_db)
+        table = constraint_coefficients(spec, w, tpl.response, tpl.nominal, H,
+                                        tighten_db=search_tightening_db(spec, w, tighten_db))
         tables[spec.kind] = table
         rows = np.nonzero(table.active)[0]
         lo = np.full((len(w), len(phases), 1), np.inf)

@@ -16,7 +16,7 @@ import numpy as np
 from codegen.qft.intervals import quadratic_forbidden, union_intervals
 from codegen.qft.problem import QftProblem
 from codegen.qft.shapes import ShapeModel, polymul_rows
-from codegen.qft.specs import constraint_coefficients
+from codegen.qft.specs import constraint_coefficients, search_tightening_db
 
 __all__ = ["LoopGainProblem"]
 
@@ -36,7 +36,8 @@ class LoopGainProblem:
     samples : ndarray, shape (n, n_parameters)
         Plants of the constraints and of the stability test.
     tighten_db : float
-        Every spec is tightened by this much (dB).
+        Every spec is tightened by this much (dB); a tracking spec by at most a fraction of the
+        spread it allows (:func:`codegen.qft.specs.search_tightening_db`).
     specs : iterable of str, optional
         Spec names to constrain (default all).
     """
@@ -55,7 +56,7 @@ class LoopGainProblem:
         for spec in problem.specs:
             if specs is not None and spec.kind not in set(specs):
                 continue
-            t = constraint_coefficients(spec, w, P, P0, H, tighten_db=tighten_db)
+            t = constraint_coefficients(spec, w, P, P0, H, tighten_db=search_tightening_db(spec, w, tighten_db))
             rows = np.nonzero(t.active)[0]
             A.append(t.A[rows].ravel())
             beta.append(t.beta[rows].ravel())

@@ -37,7 +37,27 @@ from codegen.lti import TF, as_tf
 from codegen.qft.problem import Spec
 
 __all__ = ["closed_loop_response", "closed_loop_tf", "ConstraintTable", "constraint_coefficients",
-           "spec_limit_abs"]
+           "spec_limit_abs", "search_tightening_db", "TRACKING_MARGIN_FRACTION"]
+
+TRACKING_MARGIN_FRACTION = 1.0 / 3.0
+"""The synthesis margin of a tracking spec is at most this fraction of its allowed spread (dB): a
+fixed margin larger than the spread makes every controller infeasible (the QFT toolbox's Example 2
+allows 0.0106 dB at 0.1 rad/s); at a third, the built-in pendulum's 0.05 dB stays whole (its least
+spread is 0.177 dB), so its synthesis does not move."""
+
+
+def search_tightening_db(spec: Spec, w, margin_db: float) -> float | np.ndarray:
+    """How much the search tightens ``spec`` at each frequency ``w`` (rad/s), in dB: ``margin_db``,
+    or for tracking at most :data:`TRACKING_MARGIN_FRACTION` of the spread the spec allows there.
+
+    The scalar ``margin_db`` itself wherever the cap does not bind (numpy's power of an array may
+    differ from the scalar's in the last bit: the designs the cap leaves alone do not move at all)."""
+    if spec.kind != "tracking":
+        return float(margin_db)
+    w = np.asarray(w, dtype=float)
+    cap = TRACKING_MARGIN_FRACTION * np.maximum(spec.spread_limit_db(w), 0.0)
+    # out of the band the rows are inert: only the band decides whether the cap binds
+    return float(margin_db) if np.all(cap[spec.in_band(w)] >= margin_db) else np.minimum(float(margin_db), cap)
 
 
 def closed_loop_response(kind: str, P, G, H, F=None) -> np.ndarray:
@@ -140,7 +160,7 @@ class ConstraintTable:
     C: np.ndarray
 
 
-def constraint_coefficients(spec: Spec, w, P, P0, H, *, tighten_db: float = 0.0) -> ConstraintTable:
+def constraint_coefficients(spec: Spec, w, P, P0, H, *, tighten_db: float | np.ndarray = 0.0) -> ConstraintTable:
     """Build the quadratic constraints of a spec over the template.
 
     Parameters
@@ -154,9 +174,9 @@ def constraint_coefficients(spec: Spec, w, P, P0, H, *, tighten_db: float = 0.0)
         Nominal plant response.
     H : ndarray, shape (F,)
         Sensor response.
-    tighten_db : float
-        Tighten the limit by this much (dB): W -> W 10^(-tighten/20) (for
-        tracking, the allowed spread shrinks by that much).
+    tighten_db : float or ndarray of shape (F,)
+        Tighten the limit by this much (dB), per frequency or for all: W -> W 10^(-tighten/20)
+        (for tracking, the allowed spread shrinks by that much).
 
     Returns
     -------

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
+from codegen.errors import VerdictError
 from codegen.lti import TF, as_tf
 from codegen.qft.check import CheckReport, check_design, dense_frequencies
 from codegen.qft.loopgain import LoopGainProblem
@@ -41,14 +42,19 @@ __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "Synthesis
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
-ENGINE_VERSION = 1
+ENGINE_VERSION = 2   # 2: a tracking spec's search margin is at most a third of its allowed spread
 
 _UNSTABLE_PENALTY = 100.0
 _INFEASIBLE_PENALTY = 200.0
 
 
-class SynthesisError(RuntimeError):
-    """The search found no admissible controller of the structure."""
+class SynthesisError(VerdictError):
+    """The search found no admissible controller of the structure (one line naming ``qft.synthesis``);
+    ``why`` holds the diagnosis alone (:func:`_diagnosis`)."""
+
+    def __init__(self, message: str, why: str = ""):
+        super().__init__(message)
+        self.why = why or message
 
 
 def _point_key(point) -> tuple[float, ...]:
@@ -150,6 +156,43 @@ def _failures(chk: CheckReport, w: np.ndarray, limit_per_spec: int = 3):
     return freqs, plants
 
 
+def _diagnosis(problem: QftProblem, model: ShapeModel, freqs, samples, margin_db: float, fixed_gain: float | None,
+               seed: int, n: int = 256) -> str:
+    """Why no shape of the structure admits a gain: the first spec and frequency that admit none on
+    their own over ``n`` sampled shapes (Sobol), else whether any sampled shape stabilizes every
+    plant at all. Read by the one line of :class:`SynthesisError`."""
+    from scipy.stats import qmc
+
+    d = model.dimension
+    if d:
+        lo, hi = np.array(model.bounds()).T
+        X = qmc.scale(qmc.Sobol(d, seed=seed).random(n), lo, hi)
+    else:
+        X = np.zeros((1, 0))
+    for spec in problem.specs:
+        for w in freqs:
+            if not spec.in_band(np.array([w]))[0]:
+                continue
+            one = LoopGainProblem(problem, model, [w], samples, tighten_db=margin_db, specs=[spec.kind])
+            lo_k, hi_k = one.forbidden(X)     # merged forbidden intervals, padded with (inf, inf)
+            if fixed_gain is not None:
+                ok = ~((fixed_gain > lo_k) & (fixed_gain < hi_k)).any(axis=1)
+            else:                             # some k > 0 is allowed unless one piece covers (0, inf)
+                ok = ~((lo_k[:, 0] <= 0.0) & np.isinf(hi_k[:, 0]))
+            if not ok.any():
+                return (f"{spec.kind} alone admits no gain at {w:.4g} rad/s for any of {len(X)} sampled shapes "
+                        f"(searched with a margin of {margin_db:g} dB)")
+    free = LoopGainProblem(problem, model, [], samples, specs=[])
+    gains = (np.full((len(X), 1), fixed_gain) if fixed_gain is not None
+             else np.logspace(-6, 9, 61)[None, :].repeat(len(X), axis=0))
+    if not free.stable(X, gains).any():
+        what = f"the gain {fixed_gain:g}" if fixed_gain is not None else "any gain from 1e-6 to 1e9"
+        return f"no sampled shape with {what} makes every plant's closed loop stable"
+    what = f"the gain {fixed_gain:g}" if fixed_gain is not None else "a gain"
+    return (f"each spec alone admits {what} for some sampled shape, but the search found no shape whose gain meets "
+            f"them all with every plant's loop stable")
+
+
 def _search(lp: LoopGainProblem, model: ShapeModel, x0, seed: int, fixed_gain: float | None,
             maxiter: int, popsize: int):
     """Global search then polish; returns (x, objective)."""
@@ -226,8 +269,10 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         else:
             x, fval = _search(lp, model, x, seed + rnd, structure.gain, maxiter, popsize)
         if fval >= _UNSTABLE_PENALTY - 50:
-            raise SynthesisError(f"no allowed and stabilizing gain for structure {structure.to_dict()} "
-                                 f"(round {rnd + 1}); widen root_range_rad_s or enrich the structure")
+            why = _diagnosis(problem, model, freqs, samples, opts.margin_db, structure.gain, seed + rnd)
+            raise SynthesisError(f"qft.synthesis: got the structure {structure.to_dict()}, expected one that admits "
+                                 f"an allowed and stabilizing gain (round {rnd + 1}: {why}); widen "
+                                 f"qft.synthesis.root_range_rad_s, free the gain or enrich the structure", why)
         k = None if structure.gain is not None else float(lp.min_gain(x[None, :])[0][0])
         G = model.to_tf(x, k)
         chk = check_design(problem, G, TF.gain(1.0), frequencies=w_dense, samples=check_samples)

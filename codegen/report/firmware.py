@@ -169,8 +169,8 @@ def compute_firmware(design, sd, controllers, *, verify_duration_s: float) -> Fi
         "shaper_structure": sh.structure if sh else None,
         "shaper_taps": sh.taps if sh else 0,
         "shaper_update_every_control_steps": sh.decimation if sh else None,
-        "shaper_delay_line_samples": sh.buffer_samples if sh else 0,
-        "shaper_delay_line_bytes": sh.buffer_samples * word if sh else 0,
+        "shaper_delay_line_samples": sh.memory_samples if sh else 0,     # stored: both copies when mirrored
+        "shaper_delay_line_bytes": sh.memory_samples * word if sh else 0,
         "sparse_taps": len(sd.discrete.taps), "cascade_taps": sum(len(s.taps) for s in sd.discrete_stages),
     }
     from codegen.report.quantities import is_paper_design

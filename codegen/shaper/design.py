@@ -220,7 +220,8 @@ class ShaperDesign:
 
 def design_from_modes(modes: Sequence[ShaperMode], types: Sequence[str], options: ShaperOptions | None = None, *,
                       control_period_s: float, decimation: int = 1, grid_method: str = "exact",
-                      structure: str = "cascade", max_buffer_samples: int | None = None) -> ShaperDesign:
+                      structure: str = "cascade", max_buffer_samples: int | None = None,
+                      layout: str = "compact") -> ShaperDesign:
     """Design a multi-mode shaper from modes and types (pure; no design file).
 
     Parameters
@@ -237,6 +238,10 @@ def design_from_modes(modes: Sequence[ShaperMode], types: Sequence[str], options
     grid_method, structure : str
     max_buffer_samples : int, optional
         Raise when the structure needs more delay-line memory (samples).
+    layout : str
+        ``"compact"`` or ``"mirrored"`` (:data:`codegen.design.shaper_section.LAYOUTS`): the C's
+        storage of the delay lines, which the ``max_buffer_samples`` check counts (the mirrored
+        layout stores each sample twice); the designed shaper does not depend on it.
 
     Raises
     ------
@@ -258,11 +263,13 @@ def design_from_modes(modes: Sequence[ShaperMode], types: Sequence[str], options
     except GridError as exc:
         raise DesignError.single("shaper.grid_method", grid_method, f"'linear' or 'nearest' ({exc})") from None
     if max_buffer_samples is not None:
-        need = buffer_samples(sparse, dstages, structure)
+        copies = 2 if layout == "mirrored" else 1
+        need = copies * buffer_samples(sparse, dstages, structure)
         if need > max_buffer_samples:
+            stored = (" stored twice (shaper.layout = 'mirrored'; 'compact' needs half)" if copies == 2 else "")
             raise DesignError.single(
                 "shaper.max_buffer_samples", max_buffer_samples,
-                f"at least {need} samples: the {structure} shaper spans {sparse.span_samples} periods of "
+                f"at least {need} samples: the {structure} shaper{stored} spans {sparse.span_samples} periods of "
                 f"{period:g} s ({sparse.span_samples * period:g} s); raise the limit, lengthen shaper.period_s "
                 f"or choose shorter types")
     return ShaperDesign(modes=modes, types=types, options=options, stages=stages, amplitudes=seq.amplitudes,
@@ -295,4 +302,4 @@ def design_shaper(design) -> ShaperDesign:
                                  f"one type, or a list of {len(modes)} types (one per {spec.mode_source} mode)")
     return design_from_modes(modes, types, spec.options, control_period_s=design.sampling.control_period_s,
                              decimation=spec.decimation, grid_method=spec.grid_method, structure=spec.structure,
-                             max_buffer_samples=spec.max_buffer_samples)
+                             max_buffer_samples=spec.max_buffer_samples, layout=spec.layout)

@@ -20,8 +20,8 @@ from codegen.design.antiwindup import resolve_anti_windup
 from codegen.discrete import DiscreteSystem, Section, discretize, integrator_count, split_integrator
 from codegen.errors import BuildError
 
-__all__ = ["ShaperStage", "ShaperTables", "AntiWindup", "ControllerTables", "controller_tables", "steady_state",
-           "STATUS_BITS", "EVENT_COUNTERS"]
+__all__ = ["ShaperStage", "ShaperTables", "stored_samples", "line_copies", "AntiWindup", "ControllerTables",
+           "controller_tables", "steady_state", "STATUS_BITS", "EVENT_COUNTERS"]
 
 # Bits of the status word returned by the generated step (and the reference's .status).
 STATUS_BITS = {
@@ -66,6 +66,17 @@ class ShaperStage:
         return self.delays[-1] + 1
 
 
+def line_copies(layout: str) -> int:
+    """How many times the generated C stores each delay-line sample in ``layout``: 2 when mirrored."""
+    return 2 if layout == "mirrored" else 1
+
+
+def stored_samples(shaper) -> int:
+    """Samples the generated C's delay lines occupy for ``shaper`` (a :class:`ShaperTables` or
+    :class:`~codegen.tables.fixed.FixedShaper`): each stage's length, twice it when mirrored."""
+    return line_copies(shaper.layout) * shaper.buffer_samples
+
+
 @dataclass(frozen=True)
 class ShaperTables:
     """The shaper as the C runs it.
@@ -77,11 +88,15 @@ class ShaperTables:
     structure : str
         ``"sparse"`` (one stage holding the convolved taps) or ``"cascade"`` (one stage per mode).
     stages : tuple of ShaperStage
+    layout : str
+        ``"compact"`` or ``"mirrored"``: how the C stores the delay lines
+        (:data:`codegen.design.shaper_section.LAYOUTS`).
     """
 
     decimation: int
     structure: str
     stages: tuple[ShaperStage, ...]
+    layout: str = "compact"
 
     @property
     def taps(self) -> int:
@@ -89,7 +104,13 @@ class ShaperTables:
 
     @property
     def buffer_samples(self) -> int:
+        """Samples of delay history: the sum of the stages' lengths."""
         return sum(s.length for s in self.stages)
+
+    @property
+    def memory_samples(self) -> int:
+        """Samples the C's delay lines occupy: ``buffer_samples``, twice that when mirrored."""
+        return stored_samples(self)
 
     @property
     def span_samples(self) -> int:
@@ -261,7 +282,7 @@ def _shaper_tables(design: Design) -> ShaperTables | None:
     sources = sd.discrete_stages if structure == "cascade" else (sd.discrete,)
     stages = tuple(ShaperStage(tuple(int(t.delay_samples) for t in d.taps), tuple(float(t.amplitude) for t in d.taps))
                    for d in sources)
-    return ShaperTables(int(sd.discrete.decimation), structure, stages)
+    return ShaperTables(int(sd.discrete.decimation), structure, stages, design.shaper.layout)
 
 
 def controller_tables(design: Design) -> ControllerTables:

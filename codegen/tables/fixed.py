@@ -59,7 +59,7 @@ from codegen.design.fixed_section import FixedPointSpec
 from codegen.numeric import NumericTarget as FixedTarget
 from codegen.numeric import numeric_target
 from codegen.discrete import integrator_count
-from codegen.tables.controller import EVENT_COUNTERS, STATUS_BITS, ControllerTables, controller_tables
+from codegen.tables.controller import EVENT_COUNTERS, STATUS_BITS, ControllerTables, controller_tables, stored_samples
 
 __all__ = ["Node", "FixedShaper", "ErrorAlign", "FixedIntegrator", "FixedTables", "fixed_tables", "FIXED_STATUS_BITS",
            "FIXED_EVENT_COUNTERS"]
@@ -106,10 +106,17 @@ class FixedShaper:
     decimation: int
     structure: str
     stages: tuple[ShaperStageQ, ...]
+    layout: str = "compact"
 
     @property
     def buffer_samples(self) -> int:
+        """Samples of delay history: the sum of the stages' lengths."""
         return sum(s.length for s in self.stages)
+
+    @property
+    def memory_samples(self) -> int:
+        """Samples the C's delay lines occupy: ``buffer_samples``, twice that when mirrored."""
+        return stored_samples(self)
 
     @property
     def taps(self) -> int:
@@ -622,7 +629,7 @@ def _fixed_tables(design: Design, target: str, base: ControllerTables | None) ->
                list(act.range_v) if act.kind == "dac" else act.period_counts)
     shaper = None
     if base.shaper is not None:
-        shaper = FixedShaper(base.shaper.decimation, base.shaper.structure, tuple(b.stages))
+        shaper = FixedShaper(base.shaper.decimation, base.shaper.structure, tuple(b.stages), base.shaper.layout)
     return FixedTables(
         target=t, spec=spec, base=base, nodes=tuple(nodes), ref_lo=ref_lo, ref_hi=ref_hi, x_lo=x_lo, x_hi=x_hi,
         reset_scale=reset, count_limit=count_limit, count_scale=count_scale, adc_offset=adc_offset, error=err,

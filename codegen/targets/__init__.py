@@ -38,7 +38,7 @@ from codegen.targets.image import (
     build_image,
     write_image_sources,
 )
-from codegen.targets.machines import MACHINES, PARTS, Machine, Part, get_part, part_names
+from codegen.targets.machines import MACHINES, PARTS, Machine, Part, get_part, part_names, part_with_room
 from codegen.targets.qemu import (
     ICOUNT_SHIFT,
     EmulatorError,
@@ -97,6 +97,7 @@ __all__ = [
     "stack_usage",
     "symbols",
     "part_names",
+    "part_with_room",
     "toolchain_available",
     "versions",
     "write_image_sources",

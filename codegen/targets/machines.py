@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Machine", "Part", "MACHINES", "PARTS", "get_part", "part_names"]
+__all__ = ["Machine", "Part", "MACHINES", "PARTS", "get_part", "part_names", "part_with_room", "HARNESS_RAM_BYTES"]
 
 
 @dataclass(frozen=True)
@@ -224,3 +224,26 @@ def get_part(target: str | Part) -> Part:
         raise ValueError(
             f"part: got {target!r}, expected one of {', '.join(PARTS)}"
         ) from None
+
+
+HARNESS_RAM_BYTES = 1024
+"""RAM the test image's own data and the C library's take besides stack, heap and the state (B)."""
+
+
+def part_with_room(part: str, state_bytes: int) -> str:
+    """``part``, or the part running the same code on a machine with room for ``state_bytes``.
+
+    The micro:bit's 16 KiB cannot hold a large delay line beside the harness's stack and heap;
+    ``m0-an385`` runs the same ARMv6-M code (same instructions, so the same counts) on the
+    AN385's 4 MiB. A part whose machine has room is returned as is.
+    """
+    p = get_part(part)
+    m = p.machine
+    if state_bytes + m.stack_bytes + m.heap_bytes + HARNESS_RAM_BYTES <= m.ram_bytes:
+        return p.name
+    for q in PARTS.values():
+        qm = q.machine
+        if (q.cpu == p.cpu and q.numeric == p.numeric and q.float_abi == p.float_abi
+                and state_bytes + qm.stack_bytes + qm.heap_bytes + HARNESS_RAM_BYTES <= qm.ram_bytes):
+            return q.name
+    return p.name   # nothing bigger: the link reports the overflow

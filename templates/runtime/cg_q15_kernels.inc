@@ -139,6 +139,47 @@ CG_KDEF void cg_shaper_fill_q15(const cg_shaper_stage_t *stages, uint32_t n_stag
     }
 }
 
+CG_KDEF int16_t cg_shaper_step_mirrored_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                    const int16_t *amps, const uint8_t *shifts, int16_t *buf, uint16_t *heads,
+                                    int16_t x, uint32_t *status)
+{
+    CG_UNROLL
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        const cg_shaper_stage_t *st = &stages[s];
+        int16_t *line = buf + st->buf_offset;
+        const uint16_t *d = delays + st->tap_offset;
+        const int16_t *a = amps + st->tap_offset;
+        const uint32_t length = st->length;
+        uint32_t head = (uint32_t)heads[s] + 1u;
+        int32_t acc = cg_round_bias32(shifts[s]);
+        if (head == length) {
+            head = 0u;
+        }
+        heads[s] = (uint16_t)head;
+        line[head] = x;
+        line[head + length] = x;
+        /* the sample d old is line[head + (length - d)]: constant offsets from line + head */
+        CG_UNROLL
+        for (uint32_t k = 0u; k < st->n_taps; ++k) {
+            acc += (int32_t)a[k] * (int32_t)line[head + (length - (uint32_t)d[k])];
+        }
+        x = cg_sat_q15(cg_asr32(acc, shifts[s]), status);
+    }
+    return x;
+}
+
+CG_KDEF void cg_shaper_fill_mirrored_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, int16_t *buf,
+                                 uint16_t *heads, int16_t value)
+{
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        int16_t *line = buf + stages[s].buf_offset;
+        for (uint32_t i = 0u; i < 2u * (uint32_t)stages[s].length; ++i) {
+            line[i] = value;
+        }
+        heads[s] = 0u;
+    }
+}
+
 CG_KDEF int16_t cg_position_q15(const cg_position_t *p, int16_t x0, int64_t counts, uint32_t *status)
 {
     /* The clamped count is within +-count_limit < 2^31: a 32-bit integer. */

@@ -63,3 +63,22 @@ def test_a_required_finding_is_caught_until_the_record_explains_it(tmp_path):
     assert not [f for f in unexplained(findings, load_deviations(record)) if "injected_chain" in f.text]
     with pytest.raises(ValueError, match=r"deviation\[0\]: got no reason"):
         load_deviations('[[deviation]]\nrule = "10.1"\nfile = "x.c"\ncode = "y"\n')
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_the_mirrored_layout_adds_no_required_finding(tmp_path, target):
+    """The mirrored shaper layout's code (base pointers, the second store, the _mirrored kernels)."""
+    from dataclasses import replace
+
+    from codegen.design import load_design
+    from codegen.emit.render import generate
+
+    base = load_design("builtin:pendulum")
+    design = replace(base, shaper=replace(base.shaper, layout="mirrored", max_buffer_samples=1 << 16))
+    files = generate(design, target)
+    write_tree(tmp_path, files)
+    ctx = render_context(design, target)
+    assert "mirrored" in files[ctx["file_c"]].decode()
+    findings = misra_findings(tmp_path, ctx["c_files"])
+    bad = unexplained(findings, load_deviations(files[DEVIATIONS_FILE].decode()))
+    assert bad == [], "\n".join(map(str, bad))

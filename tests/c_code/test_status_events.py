@@ -12,7 +12,6 @@ exactly the shaper's span after a reference change.
 from __future__ import annotations
 
 import math
-import random
 
 import pytest
 
@@ -26,7 +25,7 @@ from codegen.reference import reference_for
 from codegen.tables import STATUS_BITS, controller_tables
 from codegen.tables.fixed import FIXED_EVENT_COUNTERS, fixed_tables
 
-from shipped import generate_or_skip
+from shipped import event_inputs, generate_or_skip
 
 DESIGNS = [d for d in builtin_design_names() if d != "qft_example"]
 TRANSIENT = STATUS_BITS["SHAPER_TRANSIENT"]
@@ -41,33 +40,6 @@ def _pair(name: str, target: str):
     return design, c, reference_for(design, target), fixed
 
 
-def _inputs(design, n: int, seed: int):
-    """References and raw sensor readings that provoke every event: NaN and infinite references
-    (float targets; the fixed ones get their reject code by the same conversion), references
-    beyond the range, readings far beyond the measured range, large steps that saturate."""
-    t = controller_tables(design)
-    lo, hi = t.reference_range
-    rng = random.Random(seed)
-    span = hi - lo
-    raw_max = (1 << t.counter_bits) - 1 if t.sensor_kind != "adc" else t.adc_max_code
-    out = []
-    for k in range(n):
-        phase = (k // 200) % 6
-        r = (lo, hi, 0.5 * (lo + hi), hi + span, lo - span, rng.uniform(lo, hi))[phase]
-        if k % 97 == 5:
-            r = math.nan
-        elif k % 131 == 7:
-            r = math.inf
-        if phase == 5:      # the sensor swinging between two far readings: large errors, saturated commands
-            raw = (raw_max // 3) if (k // 25) % 2 else raw_max - raw_max // 3
-        elif phase == 3:    # a runaway counter: a third of its range per step, the measured value leaves its range
-            raw = (k * (raw_max // 3)) % (raw_max + 1)
-        else:
-            raw = rng.randrange(0, raw_max + 1) if k % 53 == 0 else (k * 7) % (raw_max + 1)
-        out.append((r, raw))
-    return out
-
-
 @pytest.mark.parametrize("name", DESIGNS)
 @pytest.mark.parametrize("target", TARGETS)
 def test_events_and_transient_agree_with_the_reference(name, target):
@@ -75,7 +47,7 @@ def test_events_and_transient_agree_with_the_reference(name, target):
     c.reset(0.0, 0)
     ref.reset(0.0, 0)
     seen = 0
-    for r, raw in _inputs(design, 3000, seed=14):
+    for r, raw in event_inputs(design, 3000, seed=14):
         assert c.step(r, raw) == ref.step(r, raw)
         assert c.status == ref.status
         seen |= ref.status
@@ -144,7 +116,7 @@ def test_shaper_variants_and_block_calls_agree_with_the_reference(variant, targe
     c.reset(0.05, 0)
     ref.reset(0.05, 0)
     ft = fixed_tables(design, target) if fixed else None
-    for k, (r, raw) in enumerate(_inputs(design, 3000, seed=3)):
+    for k, (r, raw) in enumerate(event_inputs(design, 3000, seed=3)):
         if k % 7 == 3:   # a public block function between two steps, on both sides
             v = 0.1 if math.isnan(r) or math.isinf(r) else max(-0.4, min(0.4, r))
             word = reference_code(ft, v) if fixed else ref.T(v)

@@ -14,9 +14,9 @@ from .designs import VARIANTS, variant
 
 FIXED = ("q31", "q15")
 # (target, variant) of the per-variant tests: the fast lane runs each variant once, the targets taken in turn;
-# the full run (slow included) runs all six.
+# the full run (slow included) runs all eight.
 VARIANT_CASES = [(t, v) if (i + j) % 2 == 0 else pytest.param(t, v, marks=pytest.mark.slow)
-                 for i, t in enumerate(FIXED) for j, v in enumerate(("wide", "plain", "cplx"))]
+                 for i, t in enumerate(FIXED) for j, v in enumerate(("wide", "plain", "cplx", "mirrored"))]
 _MODULES: dict = {}
 
 

@@ -34,11 +34,23 @@ def _drop_section(text: str, name: str) -> str:
     return "".join(out)
 
 
-def variant(name: str, *, sets: dict | None = None, drop: tuple[str, ...] = (), extra: str = ""):
-    """The built-in design with fields replaced (``{key: toml value text}``), sections dropped, text appended."""
+def _add_after(text: str, key: str, line: str) -> str:
+    """Insert ``line`` after the first ``key = ...`` line."""
+    pat = re.compile(rf"^{re.escape(key)}\s*=.*$", re.M)
+    new, n = pat.subn(lambda m: f"{m.group(0)}\n{line}", text, count=1)
+    assert n == 1, key
+    return new
+
+
+def variant(name: str, *, sets: dict | None = None, drop: tuple[str, ...] = (), extra: str = "",
+            adds: dict | None = None):
+    """The built-in design with fields replaced (``{key: toml value text}``), lines added after a key's
+    line (``{key: line}``), sections dropped, text appended."""
     text = _set(builtin_text(), "name", f'"{name}"')
     for key, value in (sets or {}).items():
         text = _set(text, key, value)
+    for key, line in (adds or {}).items():
+        text = _add_after(text, key, line)
     for section in drop:
         text = _drop_section(text, section)
     text += extra
@@ -53,4 +65,6 @@ VARIANTS = {
                   extra="\n[fixed_point]\nerror_feedback = false\nheadroom = 0.5\n"),
     # a controller with a complex pole pair: one biquad, not split
     "cplx": dict(sets={"poles": "[[-23.3, 10.0]]"}),
+    # the mirrored delay-line layout: the sparse shaper sampled every 2 ms, each sample stored twice
+    "mirrored": dict(sets={"structure": '"sparse"', "period_s": "0.002"}, adds={"structure": 'layout = "mirrored"'}),
 }

@@ -2,7 +2,25 @@
 
 from __future__ import annotations
 
-__all__ = ["c_state", "ref_state"]
+__all__ = ["c_state", "ref_state", "compact_shaper_buf", "mirror_halves"]
+
+
+def mirror_halves(buf, shaper) -> list[tuple[list, list]]:
+    """Per stage, the two halves of a mirrored delay line as the C holds it (``shaper.layout ==
+    "mirrored"``: ``2 * length`` samples per stage, both halves equal after every write)."""
+    out, at = [], 0
+    for st in shaper.stages:
+        out.append((list(buf[at:at + st.length]), list(buf[at + st.length:at + 2 * st.length])))
+        at += 2 * st.length
+    return out
+
+
+def compact_shaper_buf(buf, shaper) -> list:
+    """The C's delay lines in the compact layout (the Python reference's): a mirrored stage's
+    first half is its compact line (the sample at ``head`` is written to both halves)."""
+    if shaper.layout != "mirrored":
+        return list(buf[0:shaper.buffer_samples])
+    return [v for first, _ in mirror_halves(buf, shaper) for v in first]
 
 
 def c_state(c) -> dict:
@@ -18,7 +36,7 @@ def c_state(c) -> dict:
         "shaper_enabled": bool(s.shaper_enabled),
     }
     if ft.shaper is not None:
-        out["shaper_buf"] = list(s.shaper_buf[0:ft.shaper.buffer_samples])
+        out["shaper_buf"] = compact_shaper_buf(s.shaper_buf, ft.shaper)
         out["shaper_head"] = list(s.shaper_head[0:len(ft.shaper.stages)])
     if ft.integrator is not None:
         out["ctl_w"] = int(s.ctl_w)

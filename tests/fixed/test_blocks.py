@@ -84,7 +84,7 @@ def test_error_saturation_sets_node_saturated(design, target):
     assert c.s.status == 0
 
 
-@pytest.mark.parametrize("variant_name", [None, "wide"])
+@pytest.mark.parametrize("variant_name", [None, "wide", "mirrored"])
 @pytest.mark.parametrize("target", FIXED)
 def test_shaper_bit_exact(design, variants, target, variant_name):
     d = design if variant_name is None else variants[variant_name]

@@ -35,13 +35,22 @@ def _strict(text: str):
     return json.loads(text, parse_constant=reject)
 
 
+ARGMAX_RELATIVE = 1e-7
+"""How closely the location of a worst case (rad/s) is compared: see :func:`_same`."""
+
+
 def _same(got, want, path: str) -> None:
     """Equal structure, keys, strings and integers; floats equal to 1e-9 relative.
 
     The report's closed-loop and Monte Carlo numbers pass through numpy's BLAS (matrix products of the
     accelerations, eigenvalues of the QFT checks), whose kernels round differently on another CPU: the
     stored copy was made on one machine, and this test must hold on any (a refactoring that changed
-    the pendulum's report would move numbers far beyond 1e-9)."""
+    the pendulum's report would move numbers far beyond 1e-9).
+
+    The one exception is where a worst case lies (``*.frequency_rad_s`` of a check): the location of
+    a smooth maximum moves by about sqrt(relative error of the values) when the values move by
+    rounding, so 1e-9 of the values is about 3e-5 of the location; it is compared to 1e-7 (a
+    refactoring moves it far more), while the worst value itself is held to 1e-9 like the rest."""
     if isinstance(want, dict):
         assert isinstance(got, dict) and set(got) == set(want), (path, sorted(set(got) ^ set(want)))
         for k in want:
@@ -51,7 +60,8 @@ def _same(got, want, path: str) -> None:
         for i, (g, w) in enumerate(zip(got, want)):
             _same(g, w, f"{path}[{i}]")
     elif isinstance(want, float) and not isinstance(want, bool):
-        assert isinstance(got, (int, float)) and abs(got - want) <= 1e-9 * max(1.0, abs(want)), (path, got, want)
+        rel = ARGMAX_RELATIVE if path.endswith(".frequency_rad_s") else 1e-9
+        assert isinstance(got, (int, float)) and abs(got - want) <= rel * max(1.0, abs(want)), (path, got, want)
     else:
         assert got == want, (path, got, want)
 

@@ -54,3 +54,18 @@ def test_a_hand_written_floor_with_one_wrong_amplitude_is_refused(design, short_
     with pytest.raises(ValueError, match=r"hand_source: the hand-written step differs from the Python reference"):
         measure_figures(design, "float32", "m4f", "-O2", short_traces("float32"), tmp_path, variant="hand",
                         hand_source=text.replace(old, "        acc = acc + TAP(D4, shaper_amps[K + 3]);"))
+
+
+@pytest.mark.parametrize("target", ["float32", pytest.param("float64", marks=pytest.mark.slow)])
+def test_mirrored_floor_is_bit_identical_on_its_part(design, tmp_path, target):
+    """The floors of the mirrored layout (``PENDULUM_HAND_MIRRORED`` in ``pendulum_<sfx>.c``) on the mirrored
+    design."""
+    from dataclasses import replace
+
+    mirrored = replace(design, shaper=replace(design.shaper, layout="mirrored", max_buffer_samples=1 << 16))
+    trace = measurement_trace(record_trace(mirrored, target, 4.0, only=("square shaped",)), steps=1500)
+    text = "#define PENDULUM_HAND_MIRRORED 1\n" + _source(target)   # as benchmarks/bench_targets.py selects it
+    for machine in numeric_target(target).parts:
+        hand = measure_figures(mirrored, target, machine, "-O2", trace, tmp_path / machine, variant="hand",
+                               hand_source=text)
+        assert hand.instructions_per_step > 0 and hand.fused_multiply_adds == 0

@@ -72,6 +72,48 @@ void CG_FN(cg_shaper_fill)(const cg_shaper_stage_t *stages, uint32_t n_stages, C
     }
 }
 
+CG_REAL CG_FN(cg_shaper_step_mirrored)(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                       const CG_REAL *amps, CG_REAL *buf, uint16_t *heads, CG_REAL x)
+{
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        const cg_shaper_stage_t *st = &stages[s];
+        CG_REAL *line = buf + st->buf_offset;
+        const uint16_t *d = delays + st->tap_offset;
+        const CG_REAL *a = amps + st->tap_offset;
+        const uint32_t length = st->length;
+        const uint32_t n = st->n_taps;
+        uint32_t head = (uint32_t)heads[s] + 1u;
+        uint32_t newest;
+        CG_REAL acc;
+        if (head == length) {
+            head = 0u;
+        }
+        heads[s] = (uint16_t)head;
+        line[head] = x;
+        line[head + length] = x;
+        /* The sample delay[k] old is at newest - delay[k], within the line: no wrap. */
+        newest = head + length;
+        acc = a[0] * line[newest - d[0]];
+        for (uint32_t k = 1u; k < n; ++k) {
+            acc = acc + a[k] * line[newest - d[k]];
+        }
+        x = acc;
+    }
+    return x;
+}
+
+void CG_FN(cg_shaper_fill_mirrored)(const cg_shaper_stage_t *stages, uint32_t n_stages, CG_REAL *buf,
+                                    uint16_t *heads, CG_REAL value)
+{
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        CG_REAL *line = buf + stages[s].buf_offset;
+        for (uint32_t i = 0u; i < 2u * (uint32_t)stages[s].length; ++i) {
+            line[i] = value;
+        }
+        heads[s] = 0u;
+    }
+}
+
 CG_REAL CG_FN(cg_integrator_step)(const CG_REAL *aw, uint32_t mode, CG_REAL *w, CG_REAL v, uint32_t *status)
 {
     const CG_REAL u = *w + v;

@@ -26,7 +26,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#define CG_RUNTIME_VERSION 2
+#define CG_RUNTIME_VERSION 3 /* 3: the mirrored shaper kernels */
 
 /* Bits of the status word of a controller step. */
 #define CG_STATUS_FORCE_SATURATED    0x01u /* command (the plant input) clipped to +-its limit */
@@ -40,7 +40,8 @@
 #define CG_STATUS_MEASURED_CLAMPED   CG_STATUS_POSITION_CLAMPED
 
 /* One stage of a sparse input shaper: taps [tap_offset, tap_offset + n_taps) of the
- * delay and amplitude tables, delay line buf[buf_offset .. buf_offset + length). */
+ * delay and amplitude tables, delay line buf[buf_offset .. buf_offset + length), or
+ * buf[buf_offset .. buf_offset + 2 * length) for the _mirrored kernels. */
 typedef struct {
     uint16_t tap_offset;
     uint16_t n_taps;
@@ -80,6 +81,10 @@ int64_t cg_encoder32_delta(uint32_t *last_count, uint32_t count);
  *     acc = amp[0] * buf[head - delay[0]]; acc = acc + amp[k] * buf[head - delay[k]] ...
  *   (indices modulo length); the stage's output is the next stage's input.
  * cg_shaper_fill: every delay line holds value, every head is 0.
+ * cg_shaper_step_mirrored / cg_shaper_fill_mirrored: the same stages, taps, arithmetic and
+ *   results on a delay line of 2 * length samples (the mirrored layout, shaper.layout =
+ *   "mirrored"): the input is stored at head and at head + length, so the sample delay[k]
+ *   old is buf[head + length - delay[k]] with no wrap; fill writes all 2 * length samples.
  * cg_clamp: x below lo becomes lo, above hi becomes hi, and *status |= bit.
  * cg_dac_code: code = (uint32_t)(u * codes_per_unit + zero_code_half)
  *   (truncation of a positive value: round half up of u * codes_per_unit + zero_code),
@@ -92,6 +97,10 @@ float cg_shaper_step_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, con
                          const float *amps, float *buf, uint16_t *heads, float x);
 void cg_shaper_fill_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, float *buf, uint16_t *heads,
                         float value);
+float cg_shaper_step_mirrored_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                  const float *amps, float *buf, uint16_t *heads, float x);
+void cg_shaper_fill_mirrored_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, float *buf, uint16_t *heads,
+                                 float value);
 
 double cg_cascade_step_f64(const double *coeffs, double *state, uint32_t n_sections, double x);
 void cg_cascade_preload_f64(const double *steady, double *state, uint32_t n_sections, double value);
@@ -99,6 +108,10 @@ double cg_shaper_step_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, co
                           const double *amps, double *buf, uint16_t *heads, double x);
 void cg_shaper_fill_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, double *buf, uint16_t *heads,
                         double value);
+double cg_shaper_step_mirrored_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                   const double *amps, double *buf, uint16_t *heads, double x);
+void cg_shaper_fill_mirrored_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, double *buf, uint16_t *heads,
+                                 double value);
 
 /* ---------------------------------------------------------------- anti-windup
  * A controller G(z) with an integrator is run as the cascade R(z) (cg_cascade_step /
@@ -191,6 +204,8 @@ double cg_integrator_step_f64(const double *aw, uint32_t mode, double *w, double
  * increasing delay), y = saturate_W(floor(acc / 2^shift)) (round half up). The taps
  * of a stage sum to exactly 2^shift, so a constant passes through unchanged; the
  * generator proves sum|amp| * 2^(W-1) + 2^(shift-1) < 2^(A-1).
+ * cg_shaper_step_mirrored_q31 / _q15, cg_shaper_fill_mirrored_q31 / _q15: the same on the
+ * mirrored layout (see the float kernels' cg_shaper_step_mirrored).
  *
  * cg_position_q31 / _q15: c = counts clamped to [-count_limit, count_limit];
  *   x = x0 + floor((c * k + 2^(shift-1)) / 2^shift), clamped to [lo, hi]
@@ -304,6 +319,11 @@ int32_t cg_shaper_step_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, c
                            int32_t x, uint32_t *status);
 void cg_shaper_fill_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, int32_t *buf, uint16_t *heads,
                         int32_t value);
+int32_t cg_shaper_step_mirrored_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                    const int32_t *amps, const uint8_t *shifts, int32_t *buf, uint16_t *heads,
+                                    int32_t x, uint32_t *status);
+void cg_shaper_fill_mirrored_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, int32_t *buf, uint16_t *heads,
+                                 int32_t value);
 int32_t cg_position_q31(const cg_position_t *p, int32_t x0, int64_t counts, uint32_t *status);
 int32_t cg_adc_q31(const cg_position_t *p, int64_t offset, uint32_t code, uint32_t *status);
 int32_t cg_error_q31(int32_t yf, uint32_t yf_lsl, int32_t x, uint32_t x_lsl, uint32_t shift, uint32_t *status);
@@ -322,6 +342,11 @@ int16_t cg_shaper_step_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, c
                            int16_t x, uint32_t *status);
 void cg_shaper_fill_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, int16_t *buf, uint16_t *heads,
                         int16_t value);
+int16_t cg_shaper_step_mirrored_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                    const int16_t *amps, const uint8_t *shifts, int16_t *buf, uint16_t *heads,
+                                    int16_t x, uint32_t *status);
+void cg_shaper_fill_mirrored_q15(const cg_shaper_stage_t *stages, uint32_t n_stages, int16_t *buf, uint16_t *heads,
+                                 int16_t value);
 int16_t cg_position_q15(const cg_position_t *p, int16_t x0, int64_t counts, uint32_t *status);
 int16_t cg_adc_q15(const cg_position_t *p, int32_t offset, uint32_t code, uint32_t *status);
 int16_t cg_error_q15(int16_t yf, uint32_t yf_lsl, int16_t x, uint32_t x_lsl, uint32_t shift, uint32_t *status);

@@ -31,7 +31,9 @@
 #define cg_round_bias32 cg_round_bias32_inl
 #define cg_sat_q15 cg_sat_q15_inl
 #define cg_scale_q15 cg_scale_q15_inl
+#define cg_shaper_fill_mirrored_q15 cg_shaper_fill_mirrored_q15_inl
 #define cg_shaper_fill_q15 cg_shaper_fill_q15_inl
+#define cg_shaper_step_mirrored_q15 cg_shaper_step_mirrored_q15_inl
 #define cg_shaper_step_q15 cg_shaper_step_q15_inl
 #define cg_tap_index_q15 cg_tap_index_q15_inl
 #include "cg_q15_kernels.inc"
@@ -48,7 +50,9 @@
 #undef cg_round_bias32
 #undef cg_sat_q15
 #undef cg_scale_q15
+#undef cg_shaper_fill_mirrored_q15
 #undef cg_shaper_fill_q15
+#undef cg_shaper_step_mirrored_q15
 #undef cg_shaper_step_q15
 #undef cg_tap_index_q15
 

@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:dc_motor_speed --target q31`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real), an integrator)
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key 758a54b6b623c2ec)
+ * (synthesized.json in this folder holds the synthesis result, key 87628c34ff457d70)
  *
  * Fixed point, 32-bit data and 64-bit accumulators, no floating point.
  * Every signal is an integer v standing for v * 2^-frac_bits in its unit; the format of
@@ -79,6 +79,11 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (dc_motor_speed_state_q31_t, the caller's) is 3132 B of RAM; the
+ * const tables of dc_motor_speed_q31.c are at most 243 B; no heap, no static data.
+ * Instructions per step, stack, flash and MISRA findings per Cortex-M part are not in this
+ * build: `codegen build --measure` writes them here and into manifest.json.
  */
 #ifndef DC_MOTOR_SPEED_Q31_H
 #define DC_MOTOR_SPEED_Q31_H
@@ -91,8 +96,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
-#error "Regenerate: dc_motor_speed_q31.h was generated for cg_runtime version 2, fixed-point version 1"
+#if CG_RUNTIME_VERSION != 3 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
+#error "Regenerate: dc_motor_speed_q31.h was generated for cg_runtime version 3, fixed-point version 1"
 #endif
 #if !defined(CG_RUNTIME_ANTI_WINDUP_VERSION) || CG_RUNTIME_ANTI_WINDUP_VERSION != 1
 #error "Regenerate: dc_motor_speed_q31.h was generated for the cg_runtime anti-windup version 1"

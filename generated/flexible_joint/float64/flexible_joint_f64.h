@@ -59,6 +59,11 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (flexible_joint_state_f64_t, the caller's) is 9696 B of RAM; the
+ * const tables of flexible_joint_f64.c are at most 348 B; no heap, no static data.
+ * Instructions per step, stack, flash and MISRA findings per Cortex-M part are not in this
+ * build: `codegen build --measure` writes them here and into manifest.json.
  */
 #ifndef FLEXIBLE_JOINT_F64_H
 #define FLEXIBLE_JOINT_F64_H
@@ -68,8 +73,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2
-#error "Regenerate: flexible_joint_f64.h was generated for cg_runtime version 2"
+#if CG_RUNTIME_VERSION != 3
+#error "Regenerate: flexible_joint_f64.h was generated for cg_runtime version 3"
 #endif
 #if !defined(CG_RUNTIME_ANTI_WINDUP_VERSION) || CG_RUNTIME_ANTI_WINDUP_VERSION != 1
 #error "Regenerate: flexible_joint_f64.h was generated for the cg_runtime anti-windup version 1"

@@ -56,6 +56,11 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (gantry_crane_state_f64_t, the caller's) is 11600 B of RAM; the
+ * const tables of gantry_crane_f64.c are at most 250 B; no heap, no static data.
+ * Instructions per step, stack, flash and MISRA findings per Cortex-M part are not in this
+ * build: `codegen build --measure` writes them here and into manifest.json.
  */
 #ifndef GANTRY_CRANE_F64_H
 #define GANTRY_CRANE_F64_H
@@ -65,8 +70,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2
-#error "Regenerate: gantry_crane_f64.h was generated for cg_runtime version 2"
+#if CG_RUNTIME_VERSION != 3
+#error "Regenerate: gantry_crane_f64.h was generated for cg_runtime version 3"
 #endif
 
 #define GANTRY_CRANE_F64_PERIOD_S 0.001

@@ -56,6 +56,20 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (pendulum_state_f32_t, the caller's) is 11468 B of RAM; the
+ * const tables of pendulum_f32.c are at most 210 B; no heap, no static data.
+ * Compliance sheet (`codegen build --measure`): 5000 steps of a recorded closed-loop run
+ * (a shaped square wave) on each part; QEMU -icount counts the instructions from the call of
+ * step to its return (not cycles). Flash and const: the controller's objects (this source and
+ * the runtime, before the linker drops unused functions); RAM: the state.
+ *   compiler: arm-none-eabi-gcc (15:12.2.rel1-1) 12.2.1 20221205
+ *   emulator: QEMU emulator version 7.2.22 (Debian 1:7.2+dfsg-7+deb12u18+b3)
+ *   part  opt  instr/step mean (min-max)  stack B (step)  flash B  const B  RAM B
+ *   m4f   -O2  234.1 (220-244)            16              3518     130      11468
+ *   m4f   -Os  204.3 (192-217)            16              2840     130      11468
+ * MISRA C:2012 (Cppcheck 2.10 MISRA addon): required-rule findings 0, outside the
+ * deviation record cg_misra_deviations.toml 0 (rules deviated: 20.9).
  */
 #ifndef PENDULUM_F32_H
 #define PENDULUM_F32_H
@@ -65,8 +79,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2
-#error "Regenerate: pendulum_f32.h was generated for cg_runtime version 2"
+#if CG_RUNTIME_VERSION != 3
+#error "Regenerate: pendulum_f32.h was generated for cg_runtime version 3"
 #endif
 
 #define PENDULUM_F32_PERIOD_S 0.001

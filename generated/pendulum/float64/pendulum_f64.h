@@ -56,6 +56,20 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (pendulum_state_f64_t, the caller's) is 22896 B of RAM; the
+ * const tables of pendulum_f64.c are at most 366 B; no heap, no static data.
+ * Compliance sheet (`codegen build --measure`): 5000 steps of a recorded closed-loop run
+ * (a shaped square wave) on each part; QEMU -icount counts the instructions from the call of
+ * step to its return (not cycles). Flash and const: the controller's objects (this source and
+ * the runtime, before the linker drops unused functions); RAM: the state.
+ *   compiler: arm-none-eabi-gcc (15:12.2.rel1-1) 12.2.1 20221205
+ *   emulator: QEMU emulator version 7.2.22 (Debian 1:7.2+dfsg-7+deb12u18+b3)
+ *   part  opt  instr/step mean (min-max)  stack B (step)  flash B  const B  RAM B
+ *   m7    -O2  215.7 (201-225)            16              3730     206      22896
+ *   m7    -Os  207.3 (196-219)            16              3134     206      22896
+ * MISRA C:2012 (Cppcheck 2.10 MISRA addon): required-rule findings 0, outside the
+ * deviation record cg_misra_deviations.toml 0 (rules deviated: 20.9).
  */
 #ifndef PENDULUM_F64_H
 #define PENDULUM_F64_H
@@ -65,8 +79,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2
-#error "Regenerate: pendulum_f64.h was generated for cg_runtime version 2"
+#if CG_RUNTIME_VERSION != 3
+#error "Regenerate: pendulum_f64.h was generated for cg_runtime version 3"
 #endif
 
 #define PENDULUM_F64_PERIOD_S 0.001

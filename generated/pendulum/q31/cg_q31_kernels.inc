@@ -139,6 +139,47 @@ CG_KDEF void cg_shaper_fill_q31(const cg_shaper_stage_t *stages, uint32_t n_stag
     }
 }
 
+CG_KDEF int32_t cg_shaper_step_mirrored_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                    const int32_t *amps, const uint8_t *shifts, int32_t *buf, uint16_t *heads,
+                                    int32_t x, uint32_t *status)
+{
+    CG_UNROLL
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        const cg_shaper_stage_t *st = &stages[s];
+        int32_t *line = buf + st->buf_offset;
+        const uint16_t *d = delays + st->tap_offset;
+        const int32_t *a = amps + st->tap_offset;
+        const uint32_t length = st->length;
+        uint32_t head = (uint32_t)heads[s] + 1u;
+        int64_t acc = cg_round_bias64(shifts[s]);
+        if (head == length) {
+            head = 0u;
+        }
+        heads[s] = (uint16_t)head;
+        line[head] = x;
+        line[head + length] = x;
+        /* the sample d old is line[head + (length - d)]: constant offsets from line + head */
+        CG_UNROLL
+        for (uint32_t k = 0u; k < st->n_taps; ++k) {
+            acc += (int64_t)a[k] * line[head + (length - (uint32_t)d[k])];
+        }
+        x = cg_sat_q31(cg_asr64(acc, shifts[s]), status);
+    }
+    return x;
+}
+
+CG_KDEF void cg_shaper_fill_mirrored_q31(const cg_shaper_stage_t *stages, uint32_t n_stages, int32_t *buf,
+                                 uint16_t *heads, int32_t value)
+{
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        int32_t *line = buf + stages[s].buf_offset;
+        for (uint32_t i = 0u; i < 2u * (uint32_t)stages[s].length; ++i) {
+            line[i] = value;
+        }
+        heads[s] = 0u;
+    }
+}
+
 CG_KDEF int32_t cg_position_q31(const cg_position_t *p, int32_t x0, int64_t counts, uint32_t *status)
 {
     const int64_t c = counts > p->count_limit ? p->count_limit : (counts < -p->count_limit ? -p->count_limit : counts);

@@ -31,7 +31,9 @@
 #define cg_round_bias64 cg_round_bias64_inl
 #define cg_sat_q31 cg_sat_q31_inl
 #define cg_scale_q31 cg_scale_q31_inl
+#define cg_shaper_fill_mirrored_q31 cg_shaper_fill_mirrored_q31_inl
 #define cg_shaper_fill_q31 cg_shaper_fill_q31_inl
+#define cg_shaper_step_mirrored_q31 cg_shaper_step_mirrored_q31_inl
 #define cg_shaper_step_q31 cg_shaper_step_q31_inl
 #define cg_tap_index_q31 cg_tap_index_q31_inl
 #include "cg_q31_kernels.inc"
@@ -48,7 +50,9 @@
 #undef cg_round_bias64
 #undef cg_sat_q31
 #undef cg_scale_q31
+#undef cg_shaper_fill_mirrored_q31
 #undef cg_shaper_fill_q31
+#undef cg_shaper_step_mirrored_q31
 #undef cg_shaper_step_q31
 #undef cg_tap_index_q31
 

@@ -72,6 +72,22 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (pendulum_state_q31_t, the caller's) is 11516 B of RAM; the
+ * const tables of pendulum_q31.c are at most 293 B; no heap, no static data.
+ * Compliance sheet (`codegen build --measure`): 5000 steps of a recorded closed-loop run
+ * (a shaped square wave) on each part; QEMU -icount counts the instructions from the call of
+ * step to its return (not cycles). Flash and const: the controller's objects (this source and
+ * the runtime, before the linker drops unused functions); RAM: the state.
+ *   compiler: arm-none-eabi-gcc (15:12.2.rel1-1) 12.2.1 20221205
+ *   emulator: QEMU emulator version 7.2.22 (Debian 1:7.2+dfsg-7+deb12u18+b3)
+ *   part  opt  instr/step mean (min-max)  stack B (step)  flash B  const B  RAM B
+ *   m3    -O2  276.5 (261-296)            36              5553     253      11516
+ *   m3    -Os  285.8 (277-297)            36              4449     253      11516
+ *   m0    -O2  1703.4 (1687-1722)         64              7777     253      11516
+ *   m0    -Os  1669.5 (1651-1688)         56              5221     253      11516
+ * MISRA C:2012 (Cppcheck 2.10 MISRA addon): required-rule findings 1, outside the
+ * deviation record cg_misra_deviations.toml 0 (rules deviated: 20.9).
  */
 #ifndef PENDULUM_Q31_H
 #define PENDULUM_Q31_H
@@ -84,8 +100,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
-#error "Regenerate: pendulum_q31.h was generated for cg_runtime version 2, fixed-point version 1"
+#if CG_RUNTIME_VERSION != 3 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
+#error "Regenerate: pendulum_q31.h was generated for cg_runtime version 3, fixed-point version 1"
 #endif
 
 #define PENDULUM_Q31_PERIOD_S 0.001

@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:pendulum_qft --target float32`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real, real))
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key b1f92e94a4f012f8)
+ * (synthesized.json in this folder holds the synthesis result, key 3eedc4f6b972c2b5)
  *
  * What one call of pendulum_qft_step_f32() does, every 1 ms (the control period):
  *   1. reference_m (m): a non-finite value is rejected and the last valid one reused
@@ -57,6 +57,11 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (pendulum_qft_state_f32_t, the caller's) is 13548 B of RAM; the
+ * const tables of pendulum_qft_f32.c are at most 238 B; no heap, no static data.
+ * Instructions per step, stack, flash and MISRA findings per Cortex-M part are not in this
+ * build: `codegen build --measure` writes them here and into manifest.json.
  */
 #ifndef PENDULUM_QFT_F32_H
 #define PENDULUM_QFT_F32_H
@@ -66,8 +71,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2
-#error "Regenerate: pendulum_qft_f32.h was generated for cg_runtime version 2"
+#if CG_RUNTIME_VERSION != 3
+#error "Regenerate: pendulum_qft_f32.h was generated for cg_runtime version 3"
 #endif
 
 #define PENDULUM_QFT_F32_PERIOD_S 0.001

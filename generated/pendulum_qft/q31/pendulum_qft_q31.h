@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:pendulum_qft --target q31`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real, real))
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key b1f92e94a4f012f8)
+ * (synthesized.json in this folder holds the synthesis result, key 3eedc4f6b972c2b5)
  *
  * Fixed point, 32-bit data and 64-bit accumulators, no floating point.
  * Every signal is an integer v standing for v * 2^-frac_bits in its unit; the format of
@@ -74,6 +74,11 @@
  *                 at the next step, or at the running one if it interrupts the step before that
  *                 read); it must not call reset, init or the block functions. Read the members
  *                 through a volatile lvalue (the compiler must not cache them across steps).
+ *
+ * Footprint: the state (pendulum_qft_state_q31_t, the caller's) is 13608 B of RAM; the
+ * const tables of pendulum_qft_q31.c are at most 329 B; no heap, no static data.
+ * Instructions per step, stack, flash and MISRA findings per Cortex-M part are not in this
+ * build: `codegen build --measure` writes them here and into manifest.json.
  */
 #ifndef PENDULUM_QFT_Q31_H
 #define PENDULUM_QFT_Q31_H
@@ -86,8 +91,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 2 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
-#error "Regenerate: pendulum_qft_q31.h was generated for cg_runtime version 2, fixed-point version 1"
+#if CG_RUNTIME_VERSION != 3 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
+#error "Regenerate: pendulum_qft_q31.h was generated for cg_runtime version 3, fixed-point version 1"
 #endif
 
 #define PENDULUM_QFT_Q31_PERIOD_S 0.001
