@@ -8,7 +8,11 @@ committed folder stale on another machine. The few linear-algebra steps between 
 file and those literals therefore run here, in Python floats, in a fixed order: a linear
 solve, the characteristic polynomial, polynomial roots and eigenvalues of matrices of a few
 dozen rows at most. Where numpy is still used it is for elementwise arithmetic, which IEEE 754
-rounds the same everywhere.
+rounds the same everywhere; not for its transcendental functions: numpy's ``exp``, ``cos``, ``sin``
+have SIMD versions chosen by CPU (AVX-512 on some machines) that differ from the C library's in the
+last bit (the flexible joint's shaper taps moved by one unit in the 17th digit between an AVX-512
+machine and one without), so :func:`exp`, :func:`cos` and :func:`expj` call Python's ``math`` per
+element (the C library's scalar functions).
 
 Accuracy: the solve is Gaussian elimination with partial pivoting; eigenvalues and roots
 are found by Aberth's iteration and then refined by Newton's method on the exact quantity
@@ -19,14 +23,38 @@ units of 1e-16 for simple eigenvalues).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["solve", "inv", "charpoly", "poly_roots", "eigvals", "matmul", "polymul", "bilinear", "zpk_sections"]
+__all__ = ["exp", "cos", "expj", "solve", "inv", "charpoly", "poly_roots", "eigvals", "matmul", "polymul",
+           "bilinear", "zpk_sections"]
 
 _ABERTH_ITERATIONS = 200
 _NEWTON_STEPS = 3
+
+
+def _elementwise(f, x) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    return np.array([f(float(v)) for v in a.ravel()], dtype=float).reshape(a.shape)
+
+
+def exp(x) -> np.ndarray:
+    """e**x elementwise (``math.exp``), an array of the shape of ``x``."""
+    return _elementwise(math.exp, x)
+
+
+def cos(x) -> np.ndarray:
+    """cos(x) elementwise (``math.cos``, x in rad), an array of the shape of ``x``."""
+    return _elementwise(math.cos, x)
+
+
+def expj(x) -> np.ndarray:
+    """e**(j x) = cos x + j sin x elementwise (``math.cos``, ``math.sin``, x in rad), complex."""
+    a = np.asarray(x, dtype=float)
+    return np.array([complex(math.cos(v), math.sin(v)) for v in map(float, a.ravel())],
+                    dtype=complex).reshape(a.shape)
 
 
 def _matrix(A) -> list[list[float]]:

@@ -3,8 +3,9 @@
 The numbers printed into the generated C used to go through LAPACK (roots, eigenvalues, least
 squares) and BLAS (matmul, convolve); OpenBLAS picks its kernels by CPU, so a committed float64
 literal differed in its last digits from one machine to the next. These tests hold the
-replacement to LAPACK's accuracy and check, in subprocesses with different OpenBLAS kernels,
-that the generated C is the same.
+replacement to LAPACK's accuracy and check, in subprocesses with different OpenBLAS kernels and
+with numpy's SIMD transcendental functions switched off, that ``codegen check`` still finds the
+committed generated/ folder (every shipped design and target) current.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,33 +106,49 @@ def _blas_is_dynamic_openblas() -> bool:
     return "openblas" in str(blas.get("name", "")).lower()
 
 
-_GENERATE = """
-import hashlib, sys
-from codegen import api
-for name in ("pendulum", "pendulum_qft"):
-    d = api.load_design("builtin:" + name)
-    for target in ("float64", "float32"):
-        files = api.generate(d, target)
-        for k in sorted(files):
-            sys.stdout.write(name + " " + target + " " + k + " " + hashlib.sha256(files[k]).hexdigest() + "\\n")
-"""
+def _numpy_simd_found() -> list[str]:
+    """The SIMD levels above its baseline that numpy dispatches to on this CPU (X86_V3, X86_V4, ...)."""
+    cfg = np.show_config(mode="dicts")
+    return list(cfg.get("SIMD Extensions", {}).get("found", []))
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _check_under(env_extra: dict, cache) -> subprocess.CompletedProcess:
+    """``codegen check`` of the committed generated/ (every shipped design and target) in a fresh process."""
+    env = dict(os.environ, CODEGEN_CACHE_DIR=str(cache), **env_extra)
+    return subprocess.run([sys.executable, "-m", "codegen", "check", "--out", str(ROOT / "generated")],
+                          env=env, capture_output=True, text=True, timeout=600)
 
 
 @pytest.mark.slow
 def test_generated_c_is_the_same_with_every_openblas_kernel(tmp_path):
     """The committed generated/ must not depend on which BLAS kernels the CPU selects."""
+    if not (ROOT / "generated").is_dir():
+        pytest.skip("not run from a source checkout")
     if not _blas_is_dynamic_openblas():
         pytest.fail("numpy is not linked to OpenBLAS here: this check needs OPENBLAS_CORETYPE to mean something")
-    outs = {}
+    ran = []
     for core in ("Prescott", "Haswell", "SkylakeX"):
-        env = dict(os.environ, OPENBLAS_CORETYPE=core, CODEGEN_CACHE_DIR=str(tmp_path / core))
-        run = subprocess.run([sys.executable, "-c", _GENERATE], env=env, capture_output=True, text=True, timeout=600)
+        run = _check_under({"OPENBLAS_CORETYPE": core}, tmp_path / core)
         if run.returncode == -4 or (run.returncode != 0 and "Illegal instruction" in run.stderr):
             continue                     # this CPU cannot run that kernel (no AVX-512)
-        assert run.returncode == 0, run.stderr[-2000:]
-        outs[core] = run.stdout
-    assert len(outs) >= 2
-    first = next(iter(outs.values()))
-    assert first
-    for core, text in outs.items():
-        assert text == first, f"generated C differs with OPENBLAS_CORETYPE={core}"
+        assert run.returncode == 0, f"OPENBLAS_CORETYPE={core}: " + (run.stdout + run.stderr)[-3000:]
+        assert "generated/ is up to date" in run.stdout
+        ran.append(core)
+    assert len(ran) >= 2, ran
+
+
+def test_generated_c_is_the_same_with_numpy_simd_off(tmp_path):
+    """numpy's transcendental ufuncs have SIMD versions picked by CPU (AVX-512's exp differs from the C
+    library's in the last bit): generated/ must be what this machine makes with them switched off too.
+
+    On a CPU where numpy finds no SIMD level above its baseline the two runs are the same run."""
+    if not (ROOT / "generated").is_dir():
+        pytest.skip("not run from a source checkout")
+    found = _numpy_simd_found()
+    for off in [found[i:] for i in range(len(found))] or [[]]:
+        run = _check_under({"NPY_DISABLE_CPU_FEATURES": " ".join(off)}, tmp_path / ("off-" + "-".join(off)))
+        assert run.returncode == 0, f"NPY_DISABLE_CPU_FEATURES={' '.join(off)!r}: " + (run.stdout + run.stderr)[-3000:]
+        assert "generated/ is up to date" in run.stdout

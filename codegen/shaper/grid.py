@@ -183,7 +183,7 @@ def _constraints(times_s, amps, wn, zeta, derivatives, t_ref, tau):
     """Rows ``[1; Re, Im of phasor^(k), k = 0..d]`` evaluated at impulse times (s)."""
     t = np.asarray(times_s, dtype=float)
     sigma, wd = zeta * wn, wn * math.sqrt(1.0 - zeta * zeta)
-    base = np.exp(sigma * (t - t_ref)) * np.exp(1j * wd * t)
+    base = detnum.exp(sigma * (t - t_ref)) * detnum.expj(wd * t)     # not numpy's CPU-dependent SIMD exp
     rows = [np.ones_like(t)]
     for k in range(derivatives + 1):
         z = base * (t / tau) ** k

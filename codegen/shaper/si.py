@@ -24,6 +24,7 @@ import math
 import numpy as np
 from scipy.optimize import linprog, minimize_scalar
 
+from codegen import detnum
 from codegen.shaper.vibration import residual_vibration
 
 __all__ = ["specified_insensitivity"]
@@ -32,10 +33,10 @@ __all__ = ["specified_insensitivity"]
 def _rows(times, duration, w, zeta, angles):
     sigma = zeta * w
     wd = w * math.sqrt(1.0 - zeta * zeta)
-    decay = np.exp(np.outer(sigma, times - duration))             # (m, n)
+    decay = detnum.exp(np.outer(sigma, times - duration))         # (m, n); math.exp: the same bits on every CPU
     phase = np.outer(wd, times)                                   # (m, n)
     theta = 2.0 * np.pi * (np.arange(angles) + 0.5) / angles      # (k,) vertices at 0 and pi
-    rows = decay[:, None, :] * np.cos(phase[:, None, :] - theta[None, :, None])
+    rows = decay[:, None, :] * detnum.cos(phase[:, None, :] - theta[None, :, None])
     return rows.reshape(-1, len(times))
 
 
