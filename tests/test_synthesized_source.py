@@ -307,6 +307,36 @@ def test_q15_refuses_the_synthesized_prefilter_with_the_reason(design):
     assert "too close to z = 1" in msg
 
 
+
+def test_a_synthesized_filter_whose_bound_needs_a_coarse_format_says_so(design, monkeypatch):
+    """A format too coarse for a synthesized filter's bound names the field that buys resolution, and says
+    that the bound comes from numbers that are not in the file."""
+    from codegen.tables import fixed
+
+    line = ("fixed_point.measured_resolution: got 0.0001, expected a resolution >= 0.00391 m, the LSB of the q15 "
+            "prefilter[0] format Q7.8 for its guaranteed bound of 56.3609 m (or a smaller range or headroom)")
+
+    def refuse(*a, **k):
+        raise BuildError(line)
+
+    monkeypatch.setattr(fixed, "_fixed_tables", refuse)
+    with pytest.raises(BuildError) as err:
+        fixed.fixed_tables(design, "q15")
+    assert str(err.value) == (line + "; the prefilter is synthesized (prefilter.source), so another target or "
+                                     "another [qft] structure also changes that bound")
+
+
+def test_q15_refuses_a_file_prefilter_with_poles_too_close_to_one():
+    text = (resources.files("codegen.design") / "builtin" / "pendulum.toml").read_text()
+    i = text.index("[prefilter]")
+    j = text.index("\n[", i + 1)
+    slow = text[:i] + "[prefilter]\nnum = [0.0025]\nden = [1.0, 0.07, 0.0025]\n" + text[j:]   # wn = 0.05 rad/s
+    with pytest.raises(BuildError) as err:
+        generate(load_design_text(slow.encode(), "slow.toml"), "q15")
+    assert re.fullmatch(r"prefilter: got a q15 prefilter section 0 with 1 - a1 - a2 = 0 / 2\^\d+ after quantization, "
+                        r"expected a section that stays stable when quantized \(> 0\): its poles are too close to "
+                        r"z = 1 for 16-bit coefficients", str(err.value)), str(err.value)
+
 # ---------------------------------------------------------------------------- field-form errors
 def _lines(text: str) -> list[str]:
     with pytest.raises(DesignError) as err:

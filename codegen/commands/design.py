@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 HELP = "report on a design: linearized plant, QFT checks, closed-loop modes, shaper"
@@ -30,4 +31,9 @@ def run(args, out) -> int:
         out(report)
     else:
         print(format_text(report))
+    # A synthesis that misses a spec is a failed verdict (exit 1), its best design in the report above.
+    verdict = ((report.get("qft") or {}).get("synthesis") or {}).get("verdict")
+    if verdict:
+        print(f"codegen design: {verdict}", file=sys.stderr)
+        return 1
     return 0

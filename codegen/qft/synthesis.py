@@ -9,6 +9,12 @@ The search (:func:`synthesize`):
    population) then a Nelder-Mead polish minimize that gain, i.e. the
    high-frequency gain ``k = lim s^r G(s)`` (r the relative degree), the
    classical QFT cost of feedback (noise amplification, actuator effort).
+   A shape with no allowed and stabilizing gain is ranked by the least
+   loosening of every spec that gives it one (:data:`RELAXATION_LADDER_DB`);
+   when the best shape found still needs some, it is the result (with
+   ``relaxation_db``), verified like any other: a failed verdict with its
+   design, not an exception. Only a structure that no loosening stabilizes
+   raises :class:`SynthesisError`.
 2. **Verify.** The design is checked on the dense grid over every plant of the
    check grid (every spec but tracking, the template spread for tracking, and
    the closed-loop poles). Failing frequencies (the worst point and the
@@ -38,14 +44,29 @@ from codegen.qft.prefilter import PrefilterResult, design_prefilter
 from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
 
-__all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION"]
+__all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION",
+           "RELAXATION_LADDER_DB", "worst_failure"]
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
+# The ranking of shapes by the loosening they need (RELAXATION_LADDER_DB) did not raise it: it only
+# runs while no searched shape admits a gain, where engine 2 had nothing to return (SynthesisError).
 ENGINE_VERSION = 2   # 2: a tracking spec's search margin is at most a third of its allowed spread
 
+# Objective values: log10 of the gain (well below 100) for an admissible shape. While the search has
+# met no admissible shape: 100 + the ladder position of the loosening a shape needs, 200 when no rung
+# gives it a stabilizing gain. Once it has met one: engine 2's flat penalties, 100 for a shape whose
+# gain meets the specs but no plant set stably, 200 for one with no allowed gain.
+_RELAXED_BASE = 100.0
+_NO_STABLE_GAIN = 200.0
 _UNSTABLE_PENALTY = 100.0
 _INFEASIBLE_PENALTY = 200.0
+
+RELAXATION_LADDER_DB = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+"""How much every spec is loosened (dB; the search margin dropped first) to rank shapes that admit no
+allowed and stabilizing gain: a shape that needs less is better, so the search has a slope to follow
+where a flat penalty left a population with no admissible member nothing to compare (it "converged"
+at once). A tracking spec is loosened as its allowed spread: beta / alpha times 10^(r/20)."""
 
 
 class SynthesisError(VerdictError):
@@ -55,6 +76,24 @@ class SynthesisError(VerdictError):
     def __init__(self, message: str, why: str = ""):
         super().__init__(message)
         self.why = why or message
+
+
+def worst_failure(chk: CheckReport) -> dict | None:
+    """The worst failure of a dense check (see :meth:`SynthesisResult.worst`), None when it meets all."""
+    if not chk.stability.stable:
+        return {"spec": "stability", "unstable_plants": int(chk.stability.n_unstable),
+                "plants": int(chk.stability.n_plants)}
+    fails = []
+    for name, c in chk.specs.items():
+        if name == "tracking":
+            spread = c.extra["spread"]
+            if not spread["meets"]:
+                fails.append({"spec": name, "margin_db": float(spread["margin_db"]),
+                              "frequency_rad_s": float(spread["frequency_rad_s"])})
+                continue
+        if not c.meets:
+            fails.append({"spec": name, "margin_db": float(c.margin_db), "frequency_rad_s": float(c.frequency_rad_s)})
+    return min(fails, key=lambda f: f["margin_db"]) if fails else None
 
 
 def _point_key(point) -> tuple[float, ...]:
@@ -89,6 +128,11 @@ class SynthesisResult:
     rounds : list of dict
         Per round: the high-frequency gain (dB), the worst verified margin (dB), what was added.
     prefilter : PrefilterResult
+    relaxation_db : float or None
+        None when the search found a shape whose gain meets every spec tightened by the search
+        margin; else no such shape was found and G is the best one: the least loosening of every
+        spec (dB, to 0.01; :data:`RELAXATION_LADDER_DB`) with which its gain is allowed and
+        stabilizing, and the gain that is. The dense check (:attr:`check`) then says what fails.
     elapsed_s : float
         Wall time of the synthesis (s).
     """
@@ -103,6 +147,7 @@ class SynthesisResult:
     added_frequencies_rad_s: tuple
     rounds: list
     prefilter: PrefilterResult = field(repr=False)
+    relaxation_db: float | None = None
     elapsed_s: float = 0.0
 
     @property
@@ -115,7 +160,35 @@ class SynthesisResult:
                 "loop_high_frequency_gain_db": self.loop_high_frequency_gain_db,
                 "constraint_frequencies_rad_s": [float(w) for w in self.frequencies_rad_s],
                 "added_frequencies_rad_s": [float(w) for w in self.added_frequencies_rad_s],
-                "rounds": self.rounds, "prefilter": self.prefilter.to_dict(), "meets_all": self.meets_all}
+                "rounds": self.rounds, "prefilter": self.prefilter.to_dict(), "meets_all": self.meets_all,
+                "relaxation_db": self.relaxation_db, "worst": self.worst(), "verdict": self.verdict()}
+
+    def verdict(self) -> str | None:
+        """None when (G, F) meets every spec on the dense check, else one line naming ``qft.synthesis``,
+        the spec that misses most, by how much and where (what ``codegen design --loop-shape auto``
+        prints before it exits 1)."""
+        worst = self.worst()
+        if worst is None:
+            return None
+        if worst["spec"] == "stability" and "unstable_plants" in worst:
+            what = f"{worst['unstable_plants']} of {worst['plants']} checked plants' closed loops are unstable"
+        else:
+            what = (f"{worst['spec']} misses by {-worst['margin_db']:.3g} dB at {worst['frequency_rad_s']:.4g} rad/s"
+                    + (" (of the closed-loop spread)" if worst["spec"] == "tracking" else ""))
+        if self.relaxation_db is not None:
+            how = (f"no shape of it admits an allowed and stabilizing gain; the best one needs every spec loosened "
+                   f"by {self.relaxation_db:.3g} dB at the constraint frequencies")
+        else:
+            how = "the search's design does not hold on the dense check"
+        return (f"qft.synthesis: got the structure {self.structure.to_dict()}, expected one that meets every spec "
+                f"on the dense check ({what}; {how}; the best design found is in the report): enrich "
+                f"[qft.synthesis], widen its root_range_rad_s, or relax [qft.specs]")
+
+    def worst(self) -> dict | None:
+        """The check's worst failure: ``{"spec", "margin_db", "frequency_rad_s"}`` (margin < 0 dB: by how
+        much it misses; tracking: of the closed-loop spread), ``{"spec": "stability", "unstable_plants"}``
+        when some plant's loop is unstable, None when every spec is met."""
+        return worst_failure(self.check)
 
     def plot(self, bounds=None):
         """Nichols chart of the synthesized loop on the bounds (see :func:`codegen.qft.plots.plot_bounds`)."""
@@ -193,9 +266,60 @@ def _diagnosis(problem: QftProblem, model: ShapeModel, freqs, samples, margin_db
             f"them all with every plant's loop stable")
 
 
-def _search(lp: LoopGainProblem, model: ShapeModel, x0, seed: int, fixed_gain: float | None,
+class _Ladder:
+    """The constraints of one round loosened by each rung of :data:`RELAXATION_LADDER_DB` (built when
+    first needed, then kept: the search asks for them many times)."""
+
+    def __init__(self, problem: QftProblem, model: ShapeModel, freqs, samples):
+        self._args = (problem, model, list(freqs), samples)
+        self._rungs: dict[float, LoopGainProblem] = {}
+
+    def at(self, relax_db: float) -> LoopGainProblem:
+        problem, model, freqs, samples = self._args
+        if relax_db not in self._rungs:
+            self._rungs[relax_db] = LoopGainProblem(problem, model, freqs, samples, tighten_db=-float(relax_db))
+        return self._rungs[relax_db]
+
+    def rung(self, X: np.ndarray) -> np.ndarray:
+        """Per shape, the index of the first rung whose loosened specs admit a stabilizing gain
+        (``len(RELAXATION_LADDER_DB)`` when none does)."""
+        out = np.full(len(X), len(RELAXATION_LADDER_DB))
+        todo = np.arange(len(X))
+        for i, r in enumerate(RELAXATION_LADDER_DB):
+            if not len(todo):
+                break
+            stable = self.at(r).min_gain(X[todo])[1]
+            out[todo[stable]] = i
+            todo = todo[~stable]
+        return out
+
+    def least_relaxation(self, x: np.ndarray, resolution_db: float = 0.01) -> tuple[float, float] | None:
+        """The least loosening (dB, to ``resolution_db``) with which shape ``x`` admits a stabilizing gain,
+        and that gain; None when no rung gives one."""
+        X = x[None, :]
+        i = int(self.rung(X)[0])
+        if i == len(RELAXATION_LADDER_DB):
+            return None
+        hi = RELAXATION_LADDER_DB[i]
+        if i > 0:
+            lo = RELAXATION_LADDER_DB[i - 1]
+            problem, model, freqs, samples = self._args
+            while hi - lo > resolution_db:        # not kept in the ladder: one shape, a few solves
+                mid = 0.5 * (lo + hi)
+                one = LoopGainProblem(problem, model, freqs, samples, tighten_db=-mid)
+                if one.min_gain(X)[1][0]:
+                    hi = mid
+                else:
+                    lo = mid
+        lp = self.at(hi) if hi in RELAXATION_LADDER_DB else LoopGainProblem(*self._args, tighten_db=-hi)
+        return hi, float(lp.min_gain(X)[0][0])
+
+
+def _search(lp: LoopGainProblem, ladder: _Ladder, model: ShapeModel, x0, seed: int, fixed_gain: float | None,
             maxiter: int, popsize: int):
     """Global search then polish; returns (x, objective)."""
+
+    met_one = [False]      # has the search evaluated a shape with an allowed, stabilizing gain?
 
     def objective(X):
         X = np.atleast_2d(X)
@@ -206,7 +330,13 @@ def _search(lp: LoopGainProblem, model: ShapeModel, x0, seed: int, fixed_gain: f
         k, stable, feasible = lp.min_gain(X)
         with np.errstate(divide="ignore"):
             val = np.log10(k)
-        return np.where(stable, val, np.where(feasible, _UNSTABLE_PENALTY, _INFEASIBLE_PENALTY))
+        if met_one[0] or stable.any():
+            # Admissible shapes exist: the flat penalties of engine 2 (its searches, and the shipped
+            # designs' synthesized G and F, do not move). The ranking's slope is needed only below.
+            met_one[0] = True
+            return np.where(stable, val, np.where(feasible, _UNSTABLE_PENALTY, _INFEASIBLE_PENALTY))
+        rung = ladder.rung(X)
+        return np.where(rung < len(RELAXATION_LADDER_DB), _RELAXED_BASE + rung, _NO_STABLE_GAIN)
 
     bounds = model.bounds()
     de_kwargs = dict(bounds=bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=1e-3, atol=0.0,
@@ -257,23 +387,37 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     samples = problem.plant_grid()
     w_dense = dense_frequencies(problem)
     check_samples = problem.check_grid()
-    rounds, added = [], []
+    rounds: list[dict] = []
+    added: list[float] = []
     x = None
     G = None
     for rnd in range(opts.max_rounds):
         lp = LoopGainProblem(problem, model, freqs, samples, tighten_db=opts.margin_db)
+        ladder = _Ladder(problem, model, freqs, samples)
         if model.dimension == 0:
             xb = np.zeros((1, 0))
             fval = float(np.log10(lp.min_gain(xb)[0][0])) if structure.gain is None else 0.0
             x = np.zeros(0)
         else:
-            x, fval = _search(lp, model, x, seed + rnd, structure.gain, maxiter, popsize)
-        if fval >= _UNSTABLE_PENALTY - 50:
+            x, fval = _search(lp, ladder, model, x, seed + rnd, structure.gain, maxiter, popsize)
+        relaxed_db = None
+        k = None
+        if structure.gain is None:
+            kk, stable, _ = lp.min_gain(x[None, :])
+            k = float(kk[0])
+            least = None if stable[0] else ladder.least_relaxation(x)
+            if least is not None:
+                # No admissible shape found: the best one is the shape that needs the least loosening, with
+                # its gain there; it is verified like any other (it fails, or meets thanks to the margin).
+                relaxed_db, k = least
+            unstable = not stable[0] and least is None
+        else:
+            unstable = fval >= _UNSTABLE_PENALTY - 50      # the fixed gain leaves some plant unstable
+        if unstable:
             why = _diagnosis(problem, model, freqs, samples, opts.margin_db, structure.gain, seed + rnd)
             raise SynthesisError(f"qft.synthesis: got the structure {structure.to_dict()}, expected one that admits "
                                  f"an allowed and stabilizing gain (round {rnd + 1}: {why}); widen "
                                  f"qft.synthesis.root_range_rad_s, free the gain or enrich the structure", why)
-        k = None if structure.gain is not None else float(lp.min_gain(x[None, :])[0][0])
         G = model.to_tf(x, k)
         chk = check_design(problem, G, TF.gain(1.0), frequencies=w_dense, samples=check_samples)
         new_f, new_p = _failures(chk, w_dense)
@@ -284,7 +428,10 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         worst = min(margins) if margins else 0.0
         rounds.append({"round": rnd + 1, "high_frequency_gain_db": high_frequency_gain_db(G),
                        "worst_verified_margin_db": float(worst), "stable": chk.stability.stable,
-                       "added_frequencies_rad_s": sorted(float(f) for f in new_f)})
+                       "relaxation_db": relaxed_db,
+                       "added_frequencies_rad_s": [] if relaxed_db is not None else sorted(float(f) for f in new_f)})
+        if relaxed_db is not None:
+            break                           # more constraints cannot make a shape that needs loosening admissible
         grid_plants = {_point_key(s) for s in samples}
         extra_plants = [check_samples[i] for i in set(new_p) if _point_key(check_samples[i]) not in grid_plants]
         if not new_f and not extra_plants and chk.stability.stable:
@@ -296,6 +443,7 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         added += new_f
         if extra_plants:
             samples = np.vstack([samples, np.array(extra_plants)])
+    relaxation = rounds[-1]["relaxation_db"] if rounds else None
     if G is None:                           # the loop ran no round
         raise ValueError(f"max_rounds: got {opts.max_rounds}, expected at least 1")
     if design_prefilter_too and problem.spec("tracking") is not None:
@@ -310,4 +458,5 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     return SynthesisResult(G=G, F=F, check=final, high_frequency_gain_db=high_frequency_gain_db(G),
                            loop_high_frequency_gain_db=high_frequency_gain_db(L0), structure=structure,
                            frequencies_rad_s=tuple(freqs), added_frequencies_rad_s=tuple(sorted(added)),
-                           rounds=rounds, prefilter=pre, elapsed_s=time.perf_counter() - t0)
+                           rounds=rounds, prefilter=pre, relaxation_db=relaxation,
+                           elapsed_s=time.perf_counter() - t0)

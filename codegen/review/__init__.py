@@ -92,6 +92,9 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
         report["qft"] = dict(analysis.section)
         if plot_dir is not None:
             report["qft"]["plots"] = analysis.write_plots(plot_dir)
+        if (report["qft"].get("synthesis") or {}).get("verdict"):
+            # The synthesis missed a spec: its best design is reported, and no later stage is built on it.
+            return report
         if report["qft"]["loop_shape"] == "auto" and design.plant is not None:
             # The synthesized G and F drive every later stage: modes, shaper, discretization; they
             # are checked like a file's (loop stability, sampled-loop representability, ...).

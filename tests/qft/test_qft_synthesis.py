@@ -85,8 +85,9 @@ def test_fixed_gain_structure_finds_a_feasible_shape(pendulum):
     assert r.meets_all
 
 
-def test_infeasible_problem_raises(pendulum):
-    """|S| <= -6 dB and |T| <= -10 dB together cannot hold (S + T = 1, 0.50 + 0.32 < 1)."""
+def test_infeasible_problem_reports_its_best_design(pendulum):
+    """|S| <= -6 dB and |T| <= -10 dB together cannot hold (S + T = 1, 0.50 + 0.32 < 1): the result
+    is the shape that needs the least loosening, and it needs at least what S + T = 1 forces."""
     q = pendulum.qft
     bad = QftProblem(plant=q.plant, frequencies_rad_s=(1.0, 10.0),
                      specs=(Spec("output_disturbance", (1.0, 10.0), limit=Limit(db=-6.0)),
@@ -94,8 +95,12 @@ def test_infeasible_problem_raises(pendulum):
     b = compute_bounds(bad)
     lo, hi = b.combined
     assert np.all(np.isinf(lo) & (lo < 0) & np.isinf(hi) & (hi > 0))     # every |L0| forbidden
-    with pytest.raises(SynthesisError):
-        synthesize(bad, maxiter=10)
+    r = synthesize(bad, maxiter=10)
+    assert not r.meets_all and r.verdict() is not None
+    # |S| + |T| >= |S + T| = 1: both limits loosened by r dB must sum to at least 1
+    needed = 20.0 * np.log10(1.0 / (10.0 ** (-6.0 / 20.0) + 10.0 ** (-10.0 / 20.0)))
+    assert r.relaxation_db is not None and r.relaxation_db >= needed - 0.01
+    assert r.worst()["margin_db"] < 0
     assert issubclass(SynthesisError, RuntimeError)
 
 
