@@ -120,8 +120,10 @@ def _qft_counts(design) -> tuple[int, int, int, int]:
     """(rows x frequencies, rows x frequencies x phases, check plants, check plants x check frequencies)."""
     from codegen.qft.check import dense_frequencies
 
+    from codegen.qft.templates import MAX_OUTER_POINTS
+
     q = design.qft
-    n = len(q.plant_grid())
+    n = min(len(q.plant_grid()), MAX_OUTER_POINTS)     # a larger template constrains through its outer boundary
     rows = n * n if q.spec("tracking") else n
     f = len(q.frequencies)
     return (rows * f, rows * f * len(q.phases_deg()), len(q.check_grid()),

@@ -68,6 +68,7 @@ from codegen.design.tfspec import MAX_ORDER, read_tf
 from codegen.errors import Problem
 from codegen.expr import Expression, check_over_box, interval_bounds
 from codegen.lti import TF
+from codegen.qft.templates import MAX_OUTER_POINTS
 from codegen.qft.problem import (SPEC_KINDS, CheckOptions, Limit, PrefilterOptions, QftProblem, Spec, Structure,
                                  SynthesisOptions)
 from codegen.uncertain import Parameter, UncertainPlant
@@ -90,7 +91,7 @@ _BOX_BUDGET = 1_000_000  # interval node visits spent proving the [qft.plant] co
 MAX_FREQUENCIES = 1000                 # design frequencies
 FREQUENCY_RANGE_RAD_S = (1e-6, 1e6)    # rad/s
 MIN_PHASE_STEP_DEG = 0.01              # deg
-MAX_PLANTS = 10_000                    # plants of a template or check grid
+MAX_PLANTS = 15_625                    # plants of a template or check grid (5 points of 6 parameters)
 MAX_TEMPLATE_WORK = 500_000            # constraint rows x design frequencies
 MAX_BOUND_WORK = 50_000_000            # constraint rows x design frequencies x phases
 MAX_CHECK_WORK = 5_000_000             # check plants x check frequencies
@@ -466,9 +467,13 @@ def _within_budget(r: Reader, plant: UncertainPlant, freqs: list[float], tpoints
     free = sum(1 for p in plant.parameters if not p.is_fixed)
     tracking = any(s.kind == "tracking" for s in specs)
     n_plants = tpoints ** free
-    rows = n_plants * n_plants if tracking else n_plants
+    # a template of more plants constrains through its outer boundary, at most MAX_OUTER_POINTS of them
+    n_rows = min(n_plants, MAX_OUTER_POINTS)
+    rows = n_rows * n_rows if tracking else n_rows
     phases = int(round((prange[1] - prange[0]) / pstep)) + 1
-    grid = f"{tpoints}^{free} = {n_plants} plants" + (f", {rows} ordered pairs for tracking" if tracking else "")
+    grid = f"{tpoints}^{free} = {n_plants} plants" + (
+        f" ({n_rows} on the outer template)" if n_rows < n_plants else "") + (
+        f", {rows} ordered pairs for tracking" if tracking else "")
     if n_plants > MAX_PLANTS or rows * len(freqs) > MAX_TEMPLATE_WORK:
         r.problem("template_points", tpoints,
                   f"a template within the memory budget: at most {MAX_PLANTS} plants and {MAX_TEMPLATE_WORK:g} "

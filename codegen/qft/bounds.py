@@ -20,7 +20,7 @@ import numpy as np
 from codegen.qft.intervals import covered, quadratic_forbidden, union_intervals
 from codegen.qft.problem import QftProblem, db
 from codegen.qft.specs import ConstraintTable, constraint_coefficients, search_tightening_db
-from codegen.qft.templates import Templates, compute_templates
+from codegen.qft.templates import Templates, compute_templates, outer_response
 
 __all__ = ["Bounds", "compute_bounds", "forbidden_pieces"]
 
@@ -204,8 +204,10 @@ def compute_bounds(problem: QftProblem, *, frequencies=None, phases_deg=None, po
     H = problem.sensor.freqresp(w)
     chosen = [s for s in problem.specs if specs is None or s.kind in set(specs)]
     per_spec, tables = {}, {}
+    # a template of more than MAX_OUTER_POINTS plants bounds L0 through its outer boundary only
+    outer = outer_response(tpl.response, tpl.nominal)[0]
     for spec in chosen:
-        table = constraint_coefficients(spec, w, tpl.response, tpl.nominal, H,
+        table = constraint_coefficients(spec, w, outer, tpl.nominal, H,
                                         tighten_db=search_tightening_db(spec, w, tighten_db))
         tables[spec.kind] = table
         rows = np.nonzero(table.active)[0]

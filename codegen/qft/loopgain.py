@@ -17,6 +17,7 @@ from codegen.qft.intervals import quadratic_forbidden, union_intervals
 from codegen.qft.problem import QftProblem
 from codegen.qft.shapes import ShapeModel, polymul_rows
 from codegen.qft.specs import constraint_coefficients, search_tightening_db
+from codegen.qft.templates import outer_response
 
 __all__ = ["LoopGainProblem"]
 
@@ -40,16 +41,22 @@ class LoopGainProblem:
         spread it allows (:func:`codegen.qft.specs.search_tightening_db`).
     specs : iterable of str, optional
         Spec names to constrain (default all).
+    keep : array of int, optional
+        Rows of ``samples`` that constrain at every frequency (the synthesis's added plants); the
+        others are reduced to each frequency's outer template (:func:`codegen.qft.templates.outer_indices`:
+        a template of at most :data:`~codegen.qft.templates.MAX_OUTER_POINTS` plants is used whole).
+        The stability test runs the plants that constrain at some frequency.
     """
 
     def __init__(self, problem: QftProblem, model: ShapeModel, frequencies, samples, *, tighten_db: float = 0.0,
-                 specs=None):
+                 specs=None, keep=None):
         self.problem = problem
         self.model = model
         w = np.asarray(frequencies, dtype=float)
         self.frequencies = w
-        P = problem.plant.freqresp(samples, w)
         P0 = problem.nominal_plant().freqresp(w)
+        P, idx = outer_response(problem.plant.freqresp(samples, w), P0, keep=keep)
+        samples = _stability_plants(np.asarray(samples), idx, keep)
         H = problem.sensor.freqresp(w)
         self.P0 = P0
         A, beta, C, fidx = [], [], [], []
@@ -174,6 +181,24 @@ class LoopGainProblem:
         valid = np.isfinite(llo) | np.isfinite(lhi)
         dout = np.where(~inside & valid, np.minimum(np.abs(lk - llo), np.abs(lhi - lk)), np.inf).min(axis=1)
         return np.where(np.isfinite(din), -din, np.minimum(dout, 10.0))
+
+
+def _stability_plants(samples: np.ndarray, idx: np.ndarray, keep) -> np.ndarray:
+    """The plants the search tests for closed-loop stability: all of a template the reduction leaves
+    whole; else the corners of the parameter box, the outer template of the highest constraint
+    frequency (nearest the crossover) and the plants ``keep``. The search's stability test is a
+    filter: the dense check tests every plant of the check grid, and an unstable one is added back
+    (``keep``), which is what makes a smaller set safe. Without it the 6-parameter grid (15,625
+    plants) spent most of its search in the Hurwitz test of ~800 plants per candidate."""
+    n = len(samples)
+    if idx.shape[1] == 0 or len(np.unique(idx)) == n:
+        return samples
+    lo, hi = samples.min(axis=0), samples.max(axis=0)
+    corner = np.all((samples == lo) | (samples == hi), axis=1)
+    rows = np.union1d(np.nonzero(corner)[0], idx[:, -1])
+    if keep is not None:
+        rows = np.union1d(rows, np.asarray(keep, dtype=int))
+    return samples[rows]
 
 
 def _hurwitz(D: np.ndarray) -> np.ndarray:

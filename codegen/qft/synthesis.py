@@ -230,7 +230,7 @@ def _failures(chk: CheckReport, w: np.ndarray, limit_per_spec: int = 3):
 
 
 def _diagnosis(problem: QftProblem, model: ShapeModel, freqs, samples, margin_db: float, fixed_gain: float | None,
-               seed: int, n: int = 256) -> str:
+               seed: int, n: int = 256, keep=None) -> str:
     """Why no shape of the structure admits a gain: the first spec and frequency that admit none on
     their own over ``n`` sampled shapes (Sobol), else whether any sampled shape stabilizes every
     plant at all. Read by the one line of :class:`SynthesisError`."""
@@ -246,7 +246,7 @@ def _diagnosis(problem: QftProblem, model: ShapeModel, freqs, samples, margin_db
         for w in freqs:
             if not spec.in_band(np.array([w]))[0]:
                 continue
-            one = LoopGainProblem(problem, model, [w], samples, tighten_db=margin_db, specs=[spec.kind])
+            one = LoopGainProblem(problem, model, [w], samples, tighten_db=margin_db, specs=[spec.kind], keep=keep)
             lo_k, hi_k = one.forbidden(X)     # merged forbidden intervals, padded with (inf, inf)
             if fixed_gain is not None:
                 ok = ~((fixed_gain > lo_k) & (fixed_gain < hi_k)).any(axis=1)
@@ -270,14 +270,16 @@ class _Ladder:
     """The constraints of one round loosened by each rung of :data:`RELAXATION_LADDER_DB` (built when
     first needed, then kept: the search asks for them many times)."""
 
-    def __init__(self, problem: QftProblem, model: ShapeModel, freqs, samples):
+    def __init__(self, problem: QftProblem, model: ShapeModel, freqs, samples, keep=None):
         self._args = (problem, model, list(freqs), samples)
+        self._keep = keep
         self._rungs: dict[float, LoopGainProblem] = {}
 
     def at(self, relax_db: float) -> LoopGainProblem:
         problem, model, freqs, samples = self._args
         if relax_db not in self._rungs:
-            self._rungs[relax_db] = LoopGainProblem(problem, model, freqs, samples, tighten_db=-float(relax_db))
+            self._rungs[relax_db] = LoopGainProblem(problem, model, freqs, samples, tighten_db=-float(relax_db),
+                                                    keep=self._keep)
         return self._rungs[relax_db]
 
     def rung(self, X: np.ndarray) -> np.ndarray:
@@ -306,12 +308,13 @@ class _Ladder:
             problem, model, freqs, samples = self._args
             while hi - lo > resolution_db:        # not kept in the ladder: one shape, a few solves
                 mid = 0.5 * (lo + hi)
-                one = LoopGainProblem(problem, model, freqs, samples, tighten_db=-mid)
+                one = LoopGainProblem(problem, model, freqs, samples, tighten_db=-mid, keep=self._keep)
                 if one.min_gain(X)[1][0]:
                     hi = mid
                 else:
                     lo = mid
-        lp = self.at(hi) if hi in RELAXATION_LADDER_DB else LoopGainProblem(*self._args, tighten_db=-hi)
+        lp = self.at(hi) if hi in RELAXATION_LADDER_DB else LoopGainProblem(*self._args, tighten_db=-hi,
+                                                                              keep=self._keep)
         return hi, float(lp.min_gain(X)[0][0])
 
 
@@ -385,6 +388,7 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     model = ShapeModel(structure, problem.root_range(opts.root_range_rad_s))
     freqs = list(problem.frequencies)
     samples = problem.plant_grid()
+    n_grid = len(samples)
     w_dense = dense_frequencies(problem)
     check_samples = problem.check_grid()
     rounds: list[dict] = []
@@ -392,8 +396,9 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     x = None
     G = None
     for rnd in range(opts.max_rounds):
-        lp = LoopGainProblem(problem, model, freqs, samples, tighten_db=opts.margin_db)
-        ladder = _Ladder(problem, model, freqs, samples)
+        keep = np.arange(n_grid, len(samples))          # plants the verification added: never reduced away
+        lp = LoopGainProblem(problem, model, freqs, samples, tighten_db=opts.margin_db, keep=keep)
+        ladder = _Ladder(problem, model, freqs, samples, keep)
         if model.dimension == 0:
             xb = np.zeros((1, 0))
             fval = float(np.log10(lp.min_gain(xb)[0][0])) if structure.gain is None else 0.0
@@ -414,7 +419,7 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         else:
             unstable = fval >= _UNSTABLE_PENALTY - 50      # the fixed gain leaves some plant unstable
         if unstable:
-            why = _diagnosis(problem, model, freqs, samples, opts.margin_db, structure.gain, seed + rnd)
+            why = _diagnosis(problem, model, freqs, samples, opts.margin_db, structure.gain, seed + rnd, keep=keep)
             raise SynthesisError(f"qft.synthesis: got the structure {structure.to_dict()}, expected one that admits "
                                  f"an allowed and stabilizing gain (round {rnd + 1}: {why}); widen "
                                  f"qft.synthesis.root_range_rad_s, free the gain or enrich the structure", why)
