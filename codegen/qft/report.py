@@ -27,6 +27,10 @@ is infinite or undefined is ``null``):
     (stability and output disturbance: GM dB and PM deg they guarantee).
 ``high_frequency_gain_db``
     20 log10 |lim s^r G(s)|, r the relative degree of G (dB).
+``noise_gain``
+    ``band_rad_s`` (from the nominal loop's crossover to a decade above the highest design
+    frequency), ``max_db`` (max |G(j w)| over it, dB) and ``at_rad_s``: the cost measure a zero
+    parked beyond the band cannot lower (:func:`codegen.qft.synthesis.noise_gain`).
 ``loop_high_frequency_gain_db``
     The same for the nominal loop P0 G H.
 ``relative_degree``
@@ -48,7 +52,8 @@ is infinite or undefined is ``null``):
     Structure, constraint frequencies (added ones listed), rounds, prefilter fit.
 ``comparison`` (auto, when the file has a controller)
     The file's and the synthesized G side by side: high-frequency gains (dB),
-    their difference (file minus synthesized), and which specs each meets.
+    their difference (file minus synthesized), the noise-band gains over one band (from the
+    lower crossover) and their difference, and which specs each meets.
 ``plots`` (with a plot folder)
     File names written.
 """
@@ -64,7 +69,7 @@ import numpy as np
 from codegen.jsonsafe import clean_json
 from codegen.qft.bounds import compute_bounds
 from codegen.qft.check import CheckReport, check_design
-from codegen.qft.synthesis import high_frequency_gain_db, synthesize
+from codegen.qft.synthesis import high_frequency_gain_db, noise_band, noise_gain, synthesize
 
 __all__ = ["QftAnalysis", "analyze_qft", "qft_section", "qft_text", "write_plots", "PLOT_FILES"]
 
@@ -102,6 +107,7 @@ def _design_dict(problem, chk: CheckReport, bounds) -> dict:
         "meets_all": chk.meets_all,
         "checks": {k: c.to_dict() for k, c in chk.specs.items()},
         "high_frequency_gain_db": high_frequency_gain_db(G),
+        "noise_gain": noise_gain(G, noise_band(problem, chk.margins.crossover_rad_s)),
         "loop_high_frequency_gain_db": high_frequency_gain_db(L0 * problem.sensor),
         "relative_degree": G.relative_degree,
         "margins": chk.margins.to_dict(),
@@ -184,12 +190,17 @@ def analyze_qft(design, loop_shape: str = "file") -> QftAnalysis:
         section["synthesis"] = syn.to_dict()
         if file_chk is not None:
             hf_file = high_frequency_gain_db(design.controller)
+            # one band for both: from the lower of the two crossovers
+            band = min(noise_band(problem, file_chk.margins.crossover_rad_s),
+                       noise_band(problem, chk.margins.crossover_rad_s))
+            ng_file, ng_syn = noise_gain(design.controller, band), noise_gain(syn.G, band)
             section["comparison"] = {
-                "file": {"high_frequency_gain_db": hf_file, "meets": file_chk.meets(),
+                "file": {"high_frequency_gain_db": hf_file, "noise_gain": ng_file, "meets": file_chk.meets(),
                          "meets_all": file_chk.meets_all, "controller": design.controller.to_dict()},
-                "synthesized": {"high_frequency_gain_db": syn.high_frequency_gain_db, "meets": chk.meets(),
-                                "meets_all": chk.meets_all, "controller": syn.G.to_dict()},
+                "synthesized": {"high_frequency_gain_db": syn.high_frequency_gain_db, "noise_gain": ng_syn,
+                                "meets": chk.meets(), "meets_all": chk.meets_all, "controller": syn.G.to_dict()},
                 "difference_db": hf_file - syn.high_frequency_gain_db,
+                "noise_gain_difference_db": ng_file["max_db"] - ng_syn["max_db"],
             }
     else:
         chk = file_chk
@@ -238,8 +249,13 @@ def qft_text(section: dict, source: str | None = None) -> list[str]:
                  f"crossover {fmt(m['crossover_rad_s'], 'rad/s')}; every plant stable: "
                  f"{section['robust_stability']['stable']}")
     lines.append(f"  high-frequency gain of G: {section['high_frequency_gain_db']:.2f} dB")
+    ng = section["noise_gain"]
+    lines.append(f"  gain of G over the noise band {ng['band_rad_s'][0]:.4g}-{ng['band_rad_s'][1]:.4g} rad/s: "
+                 f"max {ng['max_db']:.2f} dB at {ng['at_rad_s']:.4g} rad/s")
     if "comparison" in section:
         c = section["comparison"]
         lines.append(f"  file G {c['file']['high_frequency_gain_db']:.2f} dB vs synthesized "
                      f"{c['synthesized']['high_frequency_gain_db']:.2f} dB: {c['difference_db']:.2f} dB lower")
+        lines.append(f"  noise-band gain: file G {c['file']['noise_gain']['max_db']:.2f} dB vs synthesized "
+                     f"{c['synthesized']['noise_gain']['max_db']:.2f} dB: {c['noise_gain_difference_db']:.2f} dB lower")
     return lines

@@ -45,7 +45,7 @@ from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
 
 __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION",
-           "RELAXATION_LADDER_DB", "worst_failure"]
+           "RELAXATION_LADDER_DB", "worst_failure", "noise_band", "noise_gain", "NOISE_BAND_DECADES"]
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
@@ -107,6 +107,35 @@ def high_frequency_gain_db(tf: TF) -> float:
     return float(db(tf.num[0] / tf.den[0]))
 
 
+NOISE_BAND_DECADES = 1.0
+"""The noise band of :func:`noise_gain` ends this many decades above the highest design frequency."""
+
+
+def noise_band(problem: QftProblem, crossover_rad_s: float) -> tuple[float, float]:
+    """From the nominal loop's gain crossover (rad/s; the lowest design frequency when there is none)
+    to :data:`NOISE_BAND_DECADES` above the highest design frequency: where G's gain feeds sensor
+    noise to the actuator."""
+    top = float(problem.frequencies[-1]) * 10.0 ** NOISE_BAND_DECADES
+    lo = float(crossover_rad_s) if math.isfinite(crossover_rad_s) and crossover_rad_s > 0 else \
+        float(problem.frequencies[0])
+    return min(lo, top), top
+
+
+def noise_gain(G: TF, band_rad_s: tuple[float, float], points_per_decade: int = 200) -> dict:
+    """max |G(j w)| over the band (dB) and where (rad/s), on a log grid with both ends.
+
+    The second measure of a controller's cost: the leading-coefficient ratio (:func:`high_frequency_gain_db`)
+    can be lowered by a zero parked far above every frequency that matters (it divides the ratio by
+    its magnitude while |G| in the band does not move); the gain over the noise band cannot."""
+    G = as_tf(G, "G")
+    lo, hi = band_rad_s
+    n = max(2, int(math.ceil(points_per_decade * math.log10(hi / lo))) + 1) if hi > lo else 1
+    w = np.geomspace(lo, hi, n) if n > 1 else np.array([lo])
+    mag = db(G.freqresp(w))
+    i = int(np.argmax(mag))
+    return {"band_rad_s": [float(lo), float(hi)], "max_db": float(mag[i]), "at_rad_s": float(w[i])}
+
+
 @dataclass(frozen=True)
 class SynthesisResult:
     """A synthesized design.
@@ -157,6 +186,7 @@ class SynthesisResult:
     def to_dict(self) -> dict:
         """JSON-able summary (no timing, so that reports are reproducible)."""
         return {"structure": self.structure.to_dict(), "high_frequency_gain_db": self.high_frequency_gain_db,
+                "noise_gain": noise_gain(self.G, noise_band(self.check.problem, self.check.margins.crossover_rad_s)),
                 "loop_high_frequency_gain_db": self.loop_high_frequency_gain_db,
                 "constraint_frequencies_rad_s": [float(w) for w in self.frequencies_rad_s],
                 "added_frequencies_rad_s": [float(w) for w in self.added_frequencies_rad_s],

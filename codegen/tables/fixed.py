@@ -558,11 +558,12 @@ def fixed_tables(design: Design, target: str, base: ControllerTables | None = No
                 raise BuildError(f"{where}: got 'synthesized', expected a synthesized {name} that {target} can "
                                  f"hold, a limit of the target, not of the synthesis (another target, or another "
                                  f"[qft] structure): {exc}") from None
-            if source == "synthesized" and f"{target} {name}[" in str(exc):
+            field, form, rest = str(exc).partition(": got ")
+            if source == "synthesized" and form and f"{target} {name}[" in rest:
                 # a format of the synthesized filter's states: the field named is still the one to change,
                 # but the bound comes from numbers that are not in the file
-                raise BuildError(f"{exc}; the {name} is synthesized ({name}.source), so another target or another "
-                                 f"[qft] structure also changes that bound") from None
+                raise BuildError(f"{field}: got {rest}; the {name} is synthesized ({name}.source), so another "
+                                 f"target or another [qft] structure also changes that bound") from None
         raise
 
 

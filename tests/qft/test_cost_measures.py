@@ -1,0 +1,45 @@
+"""The two measures of a controller's cost (issue 18, item 4): the leading-coefficient ratio, and the
+gain over the noise band, which a zero parked far above every frequency that matters cannot lower."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.signal
+
+from codegen.design import load_design
+from codegen.lti import TF
+from codegen.qft.synthesis import NOISE_BAND_DECADES, high_frequency_gain_db, noise_band, noise_gain
+
+
+def test_a_parked_zero_games_the_ratio_but_not_the_noise_band():
+    K, p, parked = 2000.0, 50.0, 1e5
+    plain = TF((K,), (1.0, p))
+    gamed = TF((K / parked, K), (1.0, p))           # K (s / 1e5 + 1) / (s + p): the same |G| below 1e4 rad/s
+    band = (1.0, 1000.0)
+    assert high_frequency_gain_db(plain) - high_frequency_gain_db(gamed) > 99.9    # 100 dB "lower"
+    a, b = noise_gain(plain, band), noise_gain(gamed, band)
+    assert abs(a["max_db"] - b["max_db"]) < 20 * np.log10(np.hypot(1.0, 1000.0 / parked)) + 1e-9
+
+
+def test_the_noise_gain_is_the_band_maximum():
+    G = TF.from_zpk([-3.0, -40.0], [-1.0, -15.0 + 20.0j, -15.0 - 20.0j], 900.0)   # a resonant peak in the band
+    band = (2.0, 400.0)
+    got = noise_gain(G, band)
+    w = np.geomspace(*band, 200001)                 # independent: scipy on a 1000x finer grid
+    _, h = scipy.signal.freqs(G.num, G.den, worN=w)
+    mag = 20 * np.log10(np.abs(h))
+    assert got["band_rad_s"] == [2.0, 400.0]
+    assert abs(got["max_db"] - mag.max()) < 1e-3 and got["max_db"] <= mag.max() + 1e-9
+    assert abs(np.log10(got["at_rad_s"] / w[np.argmax(mag)])) < 0.01
+
+
+def test_the_design_report_gives_it_over_the_stated_band():
+    from codegen import api
+
+    design = load_design("builtin:pendulum")
+    q = api.design_report(design)["qft"]
+    problem = design.qft
+    assert q["noise_gain"]["band_rad_s"] == [q["margins"]["crossover_rad_s"],
+                                             problem.frequencies[-1] * 10 ** NOISE_BAND_DECADES]
+    assert list(noise_band(problem, q["margins"]["crossover_rad_s"])) == q["noise_gain"]["band_rad_s"]
+    assert q["noise_gain"] == noise_gain(design.controller, tuple(q["noise_gain"]["band_rad_s"]))
