@@ -45,7 +45,8 @@ class LoopGainProblem:
         Rows of ``samples`` that constrain at every frequency (the synthesis's added plants); the
         others are reduced to each frequency's outer template (:func:`codegen.qft.templates.outer_indices`:
         a template of at most :data:`~codegen.qft.templates.MAX_OUTER_POINTS` plants is used whole).
-        The stability test runs the plants that constrain at some frequency.
+        The stability test runs every plant of a template used whole; of a reduced one, the corners of
+        the parameter box, the outer plants of the highest constraint frequency and ``keep``.
     """
 
     def __init__(self, problem: QftProblem, model: ShapeModel, frequencies, samples, *, tighten_db: float = 0.0,

@@ -43,15 +43,19 @@ from codegen.qft.loopgain import LoopGainProblem
 from codegen.qft.prefilter import PrefilterResult, design_prefilter
 from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
+from codegen.qft.templates import MAX_OUTER_POINTS
 
 __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION",
            "RELAXATION_LADDER_DB", "worst_failure", "noise_band", "noise_gain", "NOISE_BAND_DECADES"]
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
-# The ranking of shapes by the loosening they need (RELAXATION_LADDER_DB) did not raise it: it only
-# runs while no searched shape admits a gain, where engine 2 had nothing to return (SynthesisError).
-ENGINE_VERSION = 2   # 2: a tracking spec's search margin is at most a third of its allowed spread
+ENGINE_VERSION = 3   # 2: a tracking spec's search margin is at most a third of its allowed spread
+                     # 3: shapes ranked by the loosening they need while none is admissible (a search
+                     #    whose first population had none could end elsewhere); templates of more than
+                     #    MAX_OUTER_POINTS plants reduced to their outer boundary. The shipped designs'
+                     #    searches are unchanged (their first populations hold admissible shapes, their
+                     #    templates are used whole): their records are re-keyed, their G and F the same.
 
 # Objective values: log10 of the gain (well below 100) for an admissible shape. While the search has
 # met no admissible shape: 100 + the ladder position of the loosening a shape needs, 200 when no rung
@@ -89,10 +93,11 @@ def worst_failure(chk: CheckReport) -> dict | None:
             spread = c.extra["spread"]
             if not spread["meets"]:
                 fails.append({"spec": name, "margin_db": float(spread["margin_db"]),
-                              "frequency_rad_s": float(spread["frequency_rad_s"])})
+                              "frequency_rad_s": float(spread["frequency_rad_s"]), "of": "spread"})
                 continue
         if not c.meets:
-            fails.append({"spec": name, "margin_db": float(c.margin_db), "frequency_rad_s": float(c.frequency_rad_s)})
+            fails.append({"spec": name, "margin_db": float(c.margin_db), "frequency_rad_s": float(c.frequency_rad_s),
+                          "of": "with_prefilter" if name == "tracking" else "response"})
     return min(fails, key=lambda f: f["margin_db"]) if fails else None
 
 
@@ -204,8 +209,12 @@ class SynthesisResult:
             what = f"{worst['unstable_plants']} of {worst['plants']} checked plants' closed loops are unstable"
         else:
             what = (f"{worst['spec']} misses by {-worst['margin_db']:.3g} dB at {worst['frequency_rad_s']:.4g} rad/s"
-                    + (" (of the closed-loop spread)" if worst["spec"] == "tracking" else ""))
-        if self.relaxation_db is not None:
+                    + {"spread": " (of the closed-loop spread)", "with_prefilter": " (with the prefilter)"}.get(
+                        worst["of"], ""))
+        if self.relaxation_db == 0.0:
+            how = ("no shape of it admits an allowed and stabilizing gain with every spec tightened by the search "
+                   "margin; the best one is admissible without the margin at the constraint frequencies")
+        elif self.relaxation_db is not None:
             how = (f"no shape of it admits an allowed and stabilizing gain; the best one needs every spec loosened "
                    f"by {self.relaxation_db:.3g} dB at the constraint frequencies")
         else:
@@ -215,9 +224,10 @@ class SynthesisResult:
                 f"[qft.synthesis], widen its root_range_rad_s, or relax [qft.specs]")
 
     def worst(self) -> dict | None:
-        """The check's worst failure: ``{"spec", "margin_db", "frequency_rad_s"}`` (margin < 0 dB: by how
-        much it misses; tracking: of the closed-loop spread), ``{"spec": "stability", "unstable_plants"}``
-        when some plant's loop is unstable, None when every spec is met."""
+        """The check's worst failure: ``{"spec", "margin_db", "frequency_rad_s", "of"}`` (margin < 0 dB: by
+        how much it misses; ``of``: ``"spread"``, the closed-loop spread of tracking without F,
+        ``"with_prefilter"``, tracking with F, or ``"response"``), ``{"spec": "stability",
+        "unstable_plants", "plants"}`` when some plant's loop is unstable, None when every spec is met."""
         return worst_failure(self.check)
 
     def plot(self, bounds=None):
@@ -419,6 +429,11 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     freqs = list(problem.frequencies)
     samples = problem.plant_grid()
     n_grid = len(samples)
+    # With a reduced template (more than MAX_OUTER_POINTS plants), a grid plant the verification finds
+    # failing may be one the reduction left out: it constrains at every frequency from then on.
+    reduced = n_grid > MAX_OUTER_POINTS
+    grid_index = {_point_key(s): j for j, s in enumerate(samples)}
+    kept_grid: set[int] = set()
     w_dense = dense_frequencies(problem)
     check_samples = problem.check_grid()
     rounds: list[dict] = []
@@ -426,7 +441,8 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     x = None
     G = None
     for rnd in range(opts.max_rounds):
-        keep = np.arange(n_grid, len(samples))          # plants the verification added: never reduced away
+        # plants the verification added: never reduced away
+        keep = np.array(sorted(kept_grid) + list(range(n_grid, len(samples))), dtype=int)
         lp = LoopGainProblem(problem, model, freqs, samples, tighten_db=opts.margin_db, keep=keep)
         ladder = _Ladder(problem, model, freqs, samples, keep)
         if model.dimension == 0:
@@ -469,9 +485,16 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
             break                           # more constraints cannot make a shape that needs loosening admissible
         grid_plants = {_point_key(s) for s in samples}
         extra_plants = [check_samples[i] for i in set(new_p) if _point_key(check_samples[i]) not in grid_plants]
-        if not new_f and not extra_plants and chk.stability.stable:
+        newly_kept = set()
+        if reduced:
+            for i in set(new_p):
+                j = grid_index.get(_point_key(check_samples[i]))
+                if j is not None and j not in kept_grid:
+                    newly_kept.add(j)
+        kept_grid |= newly_kept
+        if not new_f and not extra_plants and not newly_kept and chk.stability.stable:
             break
-        if not new_f and not extra_plants:
+        if not new_f and not extra_plants and not newly_kept:
             # Unstable for a checked plant without a spec failure: add that plant.
             extra_plants = [np.array(list(chk.stability.worst_plant.values()))]
         freqs = sorted(set(freqs) | set(new_f))

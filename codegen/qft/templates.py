@@ -114,9 +114,9 @@ def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POI
     occupancy grid, closed by one cell (the images of a parameter grid are fibres, not a filled
     region), the outside found by flood fill from the border; a plant within ``_BAND`` cells of the
     outside is on the boundary. Where more than ``limit`` are found, ``limit`` of them are kept: the
-    extreme ones in 48 directions, then farthest-point sampling along the rest (:func:`_thin`). A
-    template of at most ``limit`` plants, or one that spans more than 300 degrees of phase, is kept
-    whole.
+    extreme ones in 48 directions, then farthest-point sampling along the rest (:func:`_thin`), so
+    that no frequency constrains through more than ``limit`` plants (plus ``keep``). A template of at
+    most ``limit`` plants is kept whole.
 
     Parameters
     ----------
@@ -144,11 +144,12 @@ def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POI
     cols = []
     for f in range(F):
         rel = P[:, f] / nominal[f]
-        x = np.degrees(np.angle(rel))
+        # phase measured from the template's circular mean, so that a template straddling +-180 deg
+        # of the nominal is not cut in two; one that winds all the way round is cut at the far side,
+        # whose edges then count as boundary too (more plants kept, never fewer)
+        mean = np.sum(rel / np.maximum(np.abs(rel), 1e-300))
+        x = np.degrees(np.angle(rel * (np.conj(mean) / abs(mean) if abs(mean) > 0 else 1.0)))
         y = 20.0 * np.log10(np.maximum(np.abs(rel), 1e-300))
-        if np.ptp(x) > 300.0:
-            cols.append(np.arange(n))
-            continue
         # One scale for both axes (a degree against a dB, as on a Nichols chart): a template thin in
         # one direction stays a thin band, which is all boundary, rather than being stretched into
         # fibres with gaps between them.

@@ -93,7 +93,9 @@ def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) ->
         if plot_dir is not None:
             report["qft"]["plots"] = analysis.write_plots(plot_dir)
         if (report["qft"].get("synthesis") or {}).get("verdict"):
-            # The synthesis missed a spec: its best design is reported, and no later stage is built on it.
+            # The synthesis missed a spec: its best design is reported, and no later stage is built on it
+            # (modes, shaper, discretization and fixed point all follow from G and F).
+            report["stopped_after"] = "qft"
             return report
         if report["qft"]["loop_shape"] == "auto" and design.plant is not None:
             # The synthesized G and F drive every later stage: modes, shaper, discretization; they

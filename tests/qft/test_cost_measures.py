@@ -22,7 +22,8 @@ def test_a_parked_zero_games_the_ratio_but_not_the_noise_band():
 
 
 def test_the_noise_gain_is_the_band_maximum():
-    G = TF.from_zpk([-3.0, -40.0], [-1.0, -15.0 + 20.0j, -15.0 - 20.0j], 900.0)   # a resonant peak in the band
+    # zeta = 0.1 at 25 rad/s: the maximum is the resonance inside the band, not an end of it
+    G = TF.from_zpk([-3.0, -40.0], [-1.0, -2.5 + 24.875j, -2.5 - 24.875j], 900.0)
     band = (2.0, 400.0)
     got = noise_gain(G, band)
     w = np.geomspace(*band, 200001)                 # independent: scipy on a 1000x finer grid
@@ -31,6 +32,7 @@ def test_the_noise_gain_is_the_band_maximum():
     assert got["band_rad_s"] == [2.0, 400.0]
     assert abs(got["max_db"] - mag.max()) < 1e-3 and got["max_db"] <= mag.max() + 1e-9
     assert abs(np.log10(got["at_rad_s"] / w[np.argmax(mag)])) < 0.01
+    assert 20.0 < got["at_rad_s"] < 30.0 and got["max_db"] > mag[0] + 3.0 and got["max_db"] > mag[-1] + 3.0
 
 
 def test_the_design_report_gives_it_over_the_stated_band():

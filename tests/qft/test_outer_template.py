@@ -65,6 +65,8 @@ def test_a_small_template_is_kept_whole_and_the_kept_plants_always_stay():
     assert idx.shape == (81, 2) and all(sorted(idx[:, f]) == list(range(81)) for f in range(2))
     _, P, P0 = _template(str(DATA / "toolbox_example2.toml"), 30, w)
     keep = np.array([435, 436])                                                    # interior plants
+    plain = templates.outer_indices(P, P0)
+    assert not set(keep) & set(plain.ravel())
     idx = templates.outer_indices(P, P0, keep=keep)
     assert idx.shape[0] <= templates.MAX_OUTER_POINTS + len(keep)
     for f in range(2):
@@ -115,3 +117,24 @@ def test_the_budget_counts_the_outer_rows():
         "qft.template_points: got 12, expected a template within the memory budget: at most 15625 plants and "
         "500000 constraint rows x design frequencies (12^4 = 20736 plants (96 on the outer template), 9216 "
         "ordered pairs for tracking, x 8 frequencies = 73728); fewer points, frequencies or uncertain parameters"]
+
+
+def test_a_failing_plant_the_reduction_left_out_constrains_from_then_on(monkeypatch):
+    """Thinned to 3 plants per frequency, the first search misses plants of the 256-plant grid that
+    bind; the verification finds them failing and they constrain every later round, until every spec
+    is met (at the whole template's gain: 123.11 dB)."""
+    problem = load_design(str(DATA / "four_parameters.toml"), resolve=False).qft.with_options(template_points=4)
+    lg = importlib.import_module("codegen.qft.loopgain")
+    whole = templates.outer_response
+    kept: list[list[int]] = []
+
+    def outer_3(P, nominal, limit=None, keep=None):
+        kept.append([] if keep is None else sorted(int(k) for k in keep))
+        return whole(P, nominal, 3, keep)
+
+    monkeypatch.setattr(lg, "outer_response", outer_3)
+    result = synthesize(problem, design_prefilter_too=False)
+    n = len(problem.plant_grid())
+    assert len(result.rounds) >= 2, result.rounds
+    assert any(k and max(k) < n for k in kept)              # grid plants, not only appended ones, were kept
+    assert result.rounds[-1]["worst_verified_margin_db"] >= 0.0, result.rounds

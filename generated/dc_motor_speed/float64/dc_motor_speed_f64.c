@@ -21,10 +21,10 @@ typedef char dc_motor_speed_f64_state_size_check[(sizeof(dc_motor_speed_state_f6
 #endif
 
 /* Prefilter F(z) and controller G(z): {b0, b1, b2, a1, a2} per section, a's negated. */
-static const double pre_coeffs[10] = { 0.0012448301802572203, 0.0012448301802572203, 0.0, 0.9844656193014673, 0.0, 1.0, -1.9754141773521243, 0.9759762437742325, 1.9884395150266028, -0.9885287967284534 };
+static const double pre_coeffs[10] = { 0.00124483018025722, 0.00124483018025722, 0.0, 0.9844656193014673, 0.0, 1.0, -1.9754141773521243, 0.9759762437742325, 1.9884395150266028, -0.9885287967284534 };
 static const double ctl_coeffs[5] = { 0.0028758937645484164, 3.882793953599982e-06, -0.0028720109705948163, 0.9846486372641245, 0.0 };
 /* Steady-state {z1, z2} per section per unit of constant input (reset), and DC gains. */
-static const double pre_steady[4] = { 0.15902292743621438, 0.0, 0.8486861851914688, -0.8409625029617193 };
+static const double pre_steady[4] = { 0.15902292743621432, 0.0, 0.8486861851914685, -0.8409625029617189 };
 static const double ctl_steady[2] = { -0.002370037180946729, -0.0028720109705948163 };
 /* Anti-windup of G's integrator (conditional integration, state clamped to +-12): {u_lo, u_hi, w_lo, w_hi, kb}. */
 static const double ctl_aw[5] = { -12.0, 12.0, -12.0, 12.0, 1.0 };
@@ -37,7 +37,7 @@ static const double command_lo = -12.0; /* command saturation, V */
 static const double command_hi = 12.0; /* command saturation, V */
 static const double codes_per_unit = 150.0; /* output codes per V */
 static const double zero_code_half = 0.5; /* output code of 0 V, plus 1/2 for rounding */
-static const double pre_dc = 1.0089539428079406; /* prefilter DC gain */
+static const double pre_dc = 1.0089539428079402; /* prefilter DC gain */
 
 /* Input shaper: cascade, 1 stage(s), 5 taps, a sample every 1 control period(s) (2 ms), 755 samples of delay line */
 static const cg_shaper_stage_t shaper_stages[1] = {
