@@ -49,20 +49,12 @@ def _run(problem) -> dict:
 def _whole(problem) -> dict:
     """The same run with every plant of the template constraining (the engine before the reduction)."""
     templates = importlib.import_module("codegen.qft.templates")
-    whole = templates.outer_response
-    modules = [importlib.import_module(m) for m in ("codegen.qft.loopgain", "codegen.qft.bounds")]
-
-    def unreduced(P, nominal, limit=None, keep=None):
-        return whole(P, nominal, 10 ** 9, keep)
-
-    saved = [m.outer_response for m in modules]
+    saved = templates.MAX_OUTER_POINTS
     try:
-        for m in modules:
-            m.outer_response = unreduced
+        templates.MAX_OUTER_POINTS = 10 ** 9
         return _run(problem)
     finally:
-        for m, f in zip(modules, saved):
-            m.outer_response = f
+        templates.MAX_OUTER_POINTS = saved
 
 
 def main() -> None:

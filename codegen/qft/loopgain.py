@@ -57,6 +57,8 @@ class LoopGainProblem:
         self.frequencies = w
         P0 = problem.nominal_plant().freqresp(w)
         P, idx = outer_response(problem.plant.freqresp(samples, w), P0, keep=keep)
+        # whether some frequency constrains through fewer plants than ``samples`` holds
+        self.reduced = idx.shape[0] < len(samples)
         samples = _stability_plants(np.asarray(samples), idx, keep)
         H = problem.sensor.freqresp(w)
         self.P0 = P0

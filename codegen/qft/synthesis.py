@@ -43,7 +43,6 @@ from codegen.qft.loopgain import LoopGainProblem
 from codegen.qft.prefilter import PrefilterResult, design_prefilter
 from codegen.qft.problem import QftProblem, Structure, db
 from codegen.qft.shapes import ShapeModel
-from codegen.qft.templates import MAX_OUTER_POINTS
 
 __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "SynthesisError", "ENGINE_VERSION",
            "RELAXATION_LADDER_DB", "worst_failure", "noise_band", "noise_gain", "NOISE_BAND_DECADES"]
@@ -52,8 +51,9 @@ __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "Synthesis
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
 ENGINE_VERSION = 3   # 2: a tracking spec's search margin is at most a third of its allowed spread
                      # 3: shapes ranked by the loosening they need while none is admissible (a search
-                     #    whose first population had none could end elsewhere); templates of more than
-                     #    MAX_OUTER_POINTS plants reduced to their outer boundary. The shipped designs'
+                     #    whose first population had none could end elsewhere); templates of more
+                     #    than codegen.qft.templates.MAX_OUTER_POINTS plants reduced to their outer
+                     #    boundary. The shipped designs'
                      #    searches are unchanged (their first populations hold admissible shapes, their
                      #    templates are used whole): their records are re-keyed, their G and F the same.
 
@@ -315,11 +315,15 @@ class _Ladder:
         self._keep = keep
         self._rungs: dict[float, LoopGainProblem] = {}
 
-    def at(self, relax_db: float) -> LoopGainProblem:
+    def loosened(self, relax_db: float) -> LoopGainProblem:
+        """The round's constraints with every spec loosened by ``relax_db`` (dB), built anew."""
         problem, model, freqs, samples = self._args
+        return LoopGainProblem(problem, model, freqs, samples, tighten_db=-float(relax_db), keep=self._keep)
+
+    def at(self, relax_db: float) -> LoopGainProblem:
+        """:meth:`loosened` for a rung of the ladder, kept."""
         if relax_db not in self._rungs:
-            self._rungs[relax_db] = LoopGainProblem(problem, model, freqs, samples, tighten_db=-float(relax_db),
-                                                    keep=self._keep)
+            self._rungs[relax_db] = self.loosened(relax_db)
         return self._rungs[relax_db]
 
     def rung(self, X: np.ndarray) -> np.ndarray:
@@ -343,19 +347,16 @@ class _Ladder:
         if i == len(RELAXATION_LADDER_DB):
             return None
         hi = RELAXATION_LADDER_DB[i]
-        if i > 0:
-            lo = RELAXATION_LADDER_DB[i - 1]
-            problem, model, freqs, samples = self._args
-            while hi - lo > resolution_db:        # not kept in the ladder: one shape, a few solves
-                mid = 0.5 * (lo + hi)
-                one = LoopGainProblem(problem, model, freqs, samples, tighten_db=-mid, keep=self._keep)
-                if one.min_gain(X)[1][0]:
-                    hi = mid
-                else:
-                    lo = mid
-        lp = self.at(hi) if hi in RELAXATION_LADDER_DB else LoopGainProblem(*self._args, tighten_db=-hi,
-                                                                              keep=self._keep)
-        return hi, float(lp.min_gain(X)[0][0])
+        k = float(self.at(hi).min_gain(X)[0][0])
+        lo = RELAXATION_LADDER_DB[i - 1] if i > 0 else hi
+        while hi - lo > resolution_db:            # one shape, a few solves: not kept
+            mid = 0.5 * (lo + hi)
+            kk, stable, _ = self.loosened(mid).min_gain(X)
+            if stable[0]:
+                hi, k = mid, float(kk[0])
+            else:
+                lo = mid
+        return hi, k
 
 
 def _search(lp: LoopGainProblem, ladder: _Ladder, model: ShapeModel, x0, seed: int, fixed_gain: float | None,
@@ -429,9 +430,8 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     freqs = list(problem.frequencies)
     samples = problem.plant_grid()
     n_grid = len(samples)
-    # With a reduced template (more than MAX_OUTER_POINTS plants), a grid plant the verification finds
-    # failing may be one the reduction left out: it constrains at every frequency from then on.
-    reduced = n_grid > MAX_OUTER_POINTS
+    # With a reduced template (lp.reduced), a grid plant the verification finds failing may be one the
+    # reduction left out: it constrains at every frequency from then on.
     grid_index = {_point_key(s): j for j, s in enumerate(samples)}
     kept_grid: set[int] = set()
     w_dense = dense_frequencies(problem)
@@ -486,7 +486,7 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
         grid_plants = {_point_key(s) for s in samples}
         extra_plants = [check_samples[i] for i in set(new_p) if _point_key(check_samples[i]) not in grid_plants]
         newly_kept = set()
-        if reduced:
+        if lp.reduced:
             for i in set(new_p):
                 j = grid_index.get(_point_key(check_samples[i]))
                 if j is not None and j not in kept_grid:

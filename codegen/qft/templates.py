@@ -96,7 +96,7 @@ def compute_templates(problem: QftProblem, frequencies=None, points: int | None 
                      nominal=P0.freqresp(w), nominal_phase_deg=continuous_phase_deg(P0, w))
 
 
-def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POINTS,
+def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int | None = None,
                   keep: np.ndarray | None = None) -> np.ndarray:
     """Per frequency, the plants on the outer boundary of the template, at most ``limit`` of them
     (plus the plants ``keep``, always).
@@ -124,7 +124,8 @@ def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POI
         Template responses.
     nominal : ndarray of complex, shape (F,)
         Nominal plant's response.
-    limit : int
+    limit : int, optional
+        Default :data:`MAX_OUTER_POINTS`, read when called.
     keep : array of int, optional
         Plants kept at every frequency whatever their place (the synthesis's added ones).
 
@@ -136,6 +137,7 @@ def outer_indices(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POI
     """
     from scipy import ndimage
 
+    limit = MAX_OUTER_POINTS if limit is None else limit
     P = np.asarray(P)
     n, F = P.shape
     extra = np.zeros(0, dtype=int) if keep is None else np.unique(np.asarray(keep, dtype=int))
@@ -193,7 +195,7 @@ def _thin(z: np.ndarray, m: int, index: np.ndarray) -> np.ndarray:
     return index[np.array(chosen)]
 
 
-def outer_response(P: np.ndarray, nominal: np.ndarray, limit: int = MAX_OUTER_POINTS,
+def outer_response(P: np.ndarray, nominal: np.ndarray, limit: int | None = None,
                    keep: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The template responses reduced to :func:`outer_indices`: ``(P_outer, idx)`` with
     ``P_outer[k, f] = P[idx[k, f], f]``, shape (K, F) (the constraint tables treat each frequency

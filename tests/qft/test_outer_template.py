@@ -80,13 +80,7 @@ def test_the_reduced_synthesis_is_the_whole_templates(monkeypatch):
     problem = load_design(str(DATA / "four_parameters.toml"), resolve=False).qft.with_options(template_points=3)
     assert len(problem.plant_grid()) == 81 <= templates.MAX_OUTER_POINTS
     full = synthesize(problem)
-    whole = templates.outer_response
-
-    def outer_32(P, nominal, limit=None, keep=None):
-        return whole(P, nominal, 32, keep)
-
-    for module in ("codegen.qft.loopgain", "codegen.qft.bounds"):
-        monkeypatch.setattr(importlib.import_module(module), "outer_response", outer_32)
+    monkeypatch.setattr(templates, "MAX_OUTER_POINTS", 32)
     reduced = synthesize(problem)
     assert reduced.meets_all and full.meets_all
     assert abs(reduced.high_frequency_gain_db - full.high_frequency_gain_db) < 0.01, \
@@ -113,10 +107,16 @@ def test_the_budget_counts_the_outer_rows():
 
     with pytest.raises(DesignError) as err:
         load_design_text(text.replace("template_points = 5", "template_points = 12").encode(), "x.toml")
+    from codegen.design import qft_section as qs
+
+    k = templates.MAX_OUTER_POINTS
+    f = len(design.qft.frequencies)
+    assert 12 ** 4 > qs.MAX_PLANTS and k * k * f <= qs.MAX_TEMPLATE_WORK    # refused for its plants, not its rows
     assert err.value.lines() == [
-        "qft.template_points: got 12, expected a template within the memory budget: at most 15625 plants and "
-        "500000 constraint rows x design frequencies (12^4 = 20736 plants (96 on the outer template), 9216 "
-        "ordered pairs for tracking, x 8 frequencies = 73728); fewer points, frequencies or uncertain parameters"]
+        f"qft.template_points: got 12, expected a template within the memory budget: at most {qs.MAX_PLANTS} "
+        f"plants and {qs.MAX_TEMPLATE_WORK:g} constraint rows x design frequencies (12^4 = {12 ** 4} plants ({k} "
+        f"on the outer template), {k * k} ordered pairs for tracking, x {f} frequencies = {k * k * f:g}); fewer "
+        f"points, frequencies or uncertain parameters"]
 
 
 def test_a_failing_plant_the_reduction_left_out_constrains_from_then_on(monkeypatch):
@@ -128,11 +128,12 @@ def test_a_failing_plant_the_reduction_left_out_constrains_from_then_on(monkeypa
     whole = templates.outer_response
     kept: list[list[int]] = []
 
-    def outer_3(P, nominal, limit=None, keep=None):
+    def recording(P, nominal, limit=None, keep=None):
         kept.append([] if keep is None else sorted(int(k) for k in keep))
-        return whole(P, nominal, 3, keep)
+        return whole(P, nominal, limit, keep)
 
-    monkeypatch.setattr(lg, "outer_response", outer_3)
+    monkeypatch.setattr(templates, "MAX_OUTER_POINTS", 3)
+    monkeypatch.setattr(lg, "outer_response", recording)
     result = synthesize(problem, design_prefilter_too=False)
     n = len(problem.plant_grid())
     assert len(result.rounds) >= 2, result.rounds
