@@ -50,15 +50,14 @@ def misra_checker() -> str | None:
     return f"{run_tool(['cppcheck', '--version']).stdout.strip()} MISRA addon"
 
 
-def _misra(design: Design, target: str, tmp: Path) -> dict:
-    from codegen.emit.render import generate, render_context
+def _misra(design: Design, target: str, files: dict[str, bytes], tmp: Path) -> dict:
+    from codegen.emit.render import render_context
     from codegen.emit.writer import write_tree
     from codegen.targets.misra import DEVIATIONS_FILE, load_deviations, misra_available, misra_findings, unexplained
 
     ok, why = misra_available()
     if not ok:
         return {"checked": False, "reason": why}
-    files = generate(design, target)
     folder = tmp / "misra"
     write_tree(folder, files)
     findings = misra_findings(folder, render_context(design, target)["c_files"])
@@ -98,6 +97,8 @@ def compliance_sheet(design: Design, target: str, *, opts: tuple[str, ...] = ("-
     ``opts`` and ``steps`` are checked by the caller (:func:`codegen.api.measure` names them).
     """
     from codegen import targets
+    from codegen.emit.compliance import code_digest
+    from codegen.emit.render import generate
     from codegen.proof.cortex_m import measure_figures, measurement_trace, ram_bytes, record_trace
 
     t = numeric_target(target, "target")
@@ -117,12 +118,10 @@ def compliance_sheet(design: Design, target: str, *, opts: tuple[str, ...] = ("-
                               "instructions_min": f.instructions_min, "instructions_max": f.instructions_max,
                               "stack_bytes": f.stack_bytes, "flash_bytes": f.flash_bytes,
                               "const_bytes": f.const_bytes, "ram_bytes": ram_bytes(f)})
-        misra = _misra(design, t.name, Path(tmp))
-    from codegen.emit.compliance import code_digest
-    from codegen.emit.render import generate
-
+        files = generate(design, t.name)          # what is measured: checked by MISRA and digested once
+        misra = _misra(design, t.name, files, Path(tmp))
     v = targets.versions()
-    return {"version": SHEET_VERSION, "code_sha256": code_digest(generate(design, t.name)),
+    return {"version": SHEET_VERSION, "code_sha256": code_digest(files),
             "method": ("QEMU -icount: instructions executed from the call of step to its return (not cycles), "
                        f"mean over {trace.steps} steps of a recorded closed-loop run (a shaped square wave)"),
             "steps": trace.steps, "toolchain": {k: v[k] for k in ("gcc", "binutils", "qemu")},
