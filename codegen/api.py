@@ -43,7 +43,7 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "measure", "verify", "VerifyResult", "simulate", "design_report", "NUMERIC_TARGETS",
+    "measure", "verify", "VerifyResult", "simulate", "study", "design_report", "NUMERIC_TARGETS",
 ]
 
 
@@ -555,6 +555,61 @@ def _whole(v: object) -> bool:
 
 def _is_bool(v: object) -> bool:
     return isinstance(v, bool)
+
+
+def study(design: Design, samples: int, *, params: dict[str, str] | None = None, shapers=("none", "design"),
+          seed: int = 0, scheduler: str = "processes", workers: int = 2, duration_s: float | None = None,
+          out=None, resume: bool = False, chunk_runs: int | None = None, progress=None):
+    """A robustness study: ``samples`` plants drawn over the design's uncertain quantities, each run in closed
+    loop on the nonlinear plant (a step of the design's amplitude) for every shaper case.
+
+    Parameters
+    ----------
+    design : Design
+    samples : int
+        Random draws (per grid point when an axis is a ``grid(k)``).
+    params : dict, optional
+        Quantity name -> distribution: ``uniform`` (the default, over its declared range), ``uniform(a, b)``,
+        ``normal(mean, std)`` (truncated to the range), ``grid(k)`` or a number. The quantities are the
+        uncertain parameters (the pendulum's: ``mp`` in kg and Eq 8's factors ``k_M``, ``k_c``).
+    shapers : sequence of str
+        ``none`` (unshaped), ``design`` (the design's shaper) or shaper types (``zv``, ``ei``, ...).
+    seed : int
+    scheduler : str
+        ``processes`` (local processes), ``local`` (a Dask LocalCluster) or a Dask scheduler address
+        ``tcp://HOST:PORT``; the rows are the same whichever runs them.
+    workers : int
+        Local processes or LocalCluster workers.
+    duration_s : float, optional
+        Length of each run (s); default the design's ``[simulation] duration_s``.
+    out : path, optional
+        Write one row per run to this ``.csv`` or ``.parquet`` file; finished chunks are kept beside it
+        (``OUT.parts/``) until the table is whole.
+    resume : bool
+        Keep the finished chunks of an interrupted run of the same study at ``out``.
+    chunk_runs : int, optional
+        Runs per task (default measured here for about a second per task).
+    progress : file, optional
+        Where a progress bar is drawn.
+
+    Returns
+    -------
+    codegen.study.StudyResult
+        ``rows()``, ``summary()`` (median, 5 %/95 % quantiles per case and metric), ``metrics`` (cases x runs x
+        4 array), ``plan.values`` (runs x quantities).
+
+    Examples
+    --------
+    >>> import codegen
+    >>> r = codegen.study(codegen.load_design(), 4, duration_s=2.0, workers=1)
+    >>> r.cases, r.metrics.shape
+    (('none', 'design'), (2, 4, 4))
+    """
+    from codegen.study import run_study
+
+    return run_study(_design(design), samples, params=params, shapers=tuple(shapers), seed=seed,
+                     scheduler=scheduler, workers=workers, duration_s=duration_s, out=out, resume=resume,
+                     chunk_runs=chunk_runs, progress=progress)
 
 
 def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:

@@ -11,28 +11,12 @@ variants lift the ``shaper.max_buffer_samples`` guard to at least
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import replace
 
+from codegen.design.relabel import VARIANT_MAX_BUFFER_SAMPLES, relabel as _relabel, with_shaper
 from codegen.report.paper import PUBLISHED_MODES
 
 __all__ = ["with_shaper", "paper_shaper_design", "with_variant", "ControllerCache", "VARIANT_MAX_BUFFER_SAMPLES"]
-
-VARIANT_MAX_BUFFER_SAMPLES = 1 << 15
-
-
-def _relabel(design, label: str, **changes):
-    digest = hashlib.sha256(f"{design.sha256}:{label}".encode()).hexdigest()
-    spec = changes.pop("shaper", design.shaper)
-    if spec is not None:
-        spec = replace(spec, max_buffer_samples=max(spec.max_buffer_samples, VARIANT_MAX_BUFFER_SAMPLES))
-    return replace(design, sha256=digest, description=f"{design.description} [report variant: {label}]",
-                   shaper=spec, **changes)
-
-
-def with_shaper(design, label: str, **shaper_changes):
-    """The design with fields of its ``[shaper]`` spec replaced (e.g. ``types=("zv",)``)."""
-    return _relabel(design, label, shaper=replace(design.shaper, **shaper_changes))
 
 
 def paper_shaper_design(design):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.report.common import clean_json, fmt, ratio
-from codegen.report.progress import Progress
+from codegen.progress import Progress
 
 
 # ------------------------------------------------------------------ helpers

@@ -186,6 +186,16 @@ class PlantModel(ABC):
         points = [{**nominal, **{k: float(v[i]) for k, v in drawn.items()}} for i in range(n)]
         return points, drawn
 
+    def study_axes(self) -> tuple[Parameter, ...]:
+        """The quantities a robustness study (:mod:`codegen.study`) samples, in drawing order, each with its
+        nominal value, range and unit: every uncertain parameter (what :meth:`sample` draws, in its order)."""
+        return self.uncertain_parameters()
+
+    def study_point(self, values: dict[str, float]):
+        """The simulator's parameters where the study axes take ``values`` (by axis name): every parameter's
+        value by name, the ones not given nominal."""
+        return {**self.nominal_values(), **{k: float(v) for k, v in values.items()}}
+
     def corner_points(self, points_per_parameter: int = 3) -> list[dict[str, float]]:
         """The nominal point, then a full-factorial grid of the uncertain parameters (``points_per_parameter``
         values evenly over each [min, max], corners included), as parameter values by name."""
@@ -244,21 +254,53 @@ class PlantModel(ABC):
         """The uncertain SISO model from the input to ``output`` over the uncertain parameters (QFT default)."""
 
 
+class _Tree(tuple):
+    """A sympy expression as ``(func, frozen args...)``: rebuilt as it was, not re-evaluated."""
+
+
+def _freeze(value):
+    """``value`` with every compound sympy expression in it (in tuples, lists, dicts) as a :class:`_Tree`."""
+    import sympy
+
+    if isinstance(value, sympy.Basic):
+        return value if not value.args else _Tree((value.func, *(_freeze(a) for a in value.args)))
+    if isinstance(value, (tuple, list)):
+        return type(value)(_freeze(v) for v in value) if type(value) in (tuple, list) else value
+    if isinstance(value, dict):
+        return {k: _freeze(v) for k, v in value.items()}
+    return value
+
+
+def _thaw(value):
+    """The inverse of :func:`_freeze`."""
+    if isinstance(value, _Tree):
+        func, *args = value
+        return func(*(_thaw(a) for a in args), evaluate=False)
+    if type(value) in (tuple, list):
+        return type(value)(_thaw(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _thaw(v) for k, v in value.items()}
+    return value
+
+
 class SympyPlant(PlantModel):
     """A kind whose model is sympy expressions of its states, input and parameters (``ode``, ``lti``).
 
     Subclasses name in :attr:`COMPILED` the cached properties holding lambdified functions: those do not
-    pickle (a batch's worker processes receive the model), so they are left out and compiled again on
-    first use.
+    pickle (a batch's or a study's worker processes receive the model), so they are left out and compiled
+    again on first use. The expressions pickle as their trees and are rebuilt unevaluated: sympy's own
+    pickling rebuilds them evaluated, which reorders the file's operations, and the simulator compiled in
+    a worker would then round differently from the one compiled here.
     """
 
     COMPILED: ClassVar[tuple[str, ...]] = ()
 
     def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        for key in self.COMPILED:
-            state.pop(key, None)
+        state = {k: _freeze(v) for k, v in self.__dict__.items() if k not in self.COMPILED}
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update({k: _thaw(v) for k, v in state.items()})
 
     @cached_property
     def _symbols(self):

@@ -127,21 +127,33 @@ class Pendulum2Plant(PlantModel):
         having its own range; ``k_c`` the slider friction. Returns the pendulums and the sampled arrays
         ``payload_mass_kg``, ``k_M``, ``k_c``, ``lumped_mass_kg``, ``slider_friction_ns_per_m``.
         """
-        p0 = self.pendulum
-        u = self.design_model_uncertainty
         rng = np.random.default_rng(seed)
-        lo, hi = self.payload_range_kg if self.payload_range_kg is not None else (p0.mp, p0.mp)
-        mp = rng.uniform(lo, hi, n)
-        k_m = rng.uniform(1.0 - u, 1.0 + u, n)
-        k_c = rng.uniform(1.0 - u, 1.0 + u, n)
-        params = []
-        for mpi, km, kc in zip(mp, k_m, k_c):
-            p = p0.with_payload(float(mpi), scale_inertia=self.inertia_scales_with_mass)
-            params.append(replace(p, m=p.m * km, m1=p.m1 * km, m2=p.m2 * km, J1=p.J1 * km, J2=p.J2 * km, c=p.c * kc))
+        drawn = {a.name: rng.uniform(a.min, a.max, n) for a in self.study_axes()}
+        params = [self.study_point({k: float(v[i]) for k, v in drawn.items()}) for i in range(n)]
+        mp, k_m, k_c = drawn["mp"], drawn["k_M"], drawn["k_c"]
         samples = {"payload_mass_kg": mp, "k_M": k_m, "k_c": k_c,
                    "lumped_mass_kg": np.array([p.total_mass for p in params]),
                    "slider_friction_ns_per_m": np.array([p.c for p in params])}
         return params, samples
+
+    def study_axes(self) -> tuple[Parameter, ...]:
+        """The payload mass ``mp`` over its range (kg; fixed at its value without one) and Eq 8's factors
+        ``k_M`` and ``k_c`` (-) in [1 - u, 1 + u], in the order :meth:`sample_pendulums` draws them."""
+        p0 = self.pendulum
+        u = self.design_model_uncertainty
+        lo, hi = self.payload_range_kg if self.payload_range_kg is not None else (p0.mp, p0.mp)
+        return (Parameter("mp", p0.mp, lo, hi, PARAMETER_UNITS["mp"]),
+                Parameter("k_M", 1.0, 1.0 - u, 1.0 + u, "-"),
+                Parameter("k_c", 1.0, 1.0 - u, 1.0 + u, "-"))
+
+    def study_point(self, values: dict[str, float]) -> PendulumParameters:
+        """Table 1 where the payload is ``mp`` (kg; its inertia scaled with it when the design says so), the
+        slider, both links and their inertias scaled by ``k_M`` and the slider friction by ``k_c`` (missing
+        values nominal)."""
+        p = self.pendulum.with_payload(float(values.get("mp", self.pendulum.mp)),
+                                       scale_inertia=self.inertia_scales_with_mass)
+        km, kc = float(values.get("k_M", 1.0)), float(values.get("k_c", 1.0))
+        return replace(p, m=p.m * km, m1=p.m1 * km, m2=p.m2 * km, J1=p.J1 * km, J2=p.J2 * km, c=p.c * kc)
 
     def sample(self, n: int, seed: int) -> tuple[list[dict[str, float]], dict[str, np.ndarray]]:
         """Table 1 of each Monte Carlo sample (:meth:`sample_pendulums`) as parameter values."""

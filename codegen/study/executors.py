@@ -1,0 +1,135 @@
+"""Where a study's tasks run: here, local processes, or a Dask cluster.
+
+Every executor calls the same task function with the same arguments and yields each
+task's result as it finishes (in any order; the caller stores it under the task's key),
+so a study's rows are the same whichever ran them.
+
+* ``processes`` (the default): a pool of forked local processes (the context is inherited,
+  not pickled); with one worker, this process;
+* ``local``: a Dask ``LocalCluster`` of that many single-threaded worker processes;
+* ``tcp://HOST:PORT`` (or ``tls://``): an existing Dask scheduler; its workers need this package
+  installed (the same version: checked before any task is sent).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterator
+
+from codegen.errors import DesignError, Problem
+
+__all__ = ["SCHEDULERS", "check_scheduler", "run_tasks", "describe"]
+
+SCHEDULERS = ("processes", "local")
+"""The named executors; any other value must be a Dask scheduler address."""
+
+_ADDRESS = re.compile(r"^(tcp|tls)://[A-Za-z0-9_.\-\[\]:]{1,253}:\d{1,5}$")
+CONNECT_TIMEOUT_S = 10.0
+"""How long a scheduler address may take to answer (s)."""
+
+_CONTEXT = None     # the study context, inherited by forked processes
+
+
+def check_scheduler(scheduler: str, path: str = "scheduler") -> None:
+    """A scheduler that is neither a named executor nor a ``tcp://HOST:PORT`` address is one problem."""
+    if scheduler in SCHEDULERS:
+        return
+    if not isinstance(scheduler, str) or not _ADDRESS.match(scheduler):
+        raise DesignError([Problem(path, scheduler, f"one of {', '.join(SCHEDULERS)} or a Dask scheduler address "
+                                                    f"tcp://HOST:PORT", argument=True)])
+
+
+def describe(scheduler: str, workers: int) -> str:
+    if scheduler == "processes":
+        return f"{workers} local process{'es' if workers > 1 else ''}" if workers > 1 else "this process"
+    if scheduler == "local":
+        return f"Dask LocalCluster of {workers} worker process{'es' if workers > 1 else ''}"
+    return f"Dask scheduler {scheduler}"
+
+
+def _with_context(fn, *args):
+    return fn(_CONTEXT, *args)
+
+
+def _processes(fn, context, tasks, workers: int) -> Iterator:
+    global _CONTEXT
+    if workers <= 1 or len(tasks) <= 1:
+        for key, args in tasks:
+            yield key, fn(context, *args)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    _CONTEXT = context
+    try:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = {pool.submit(_with_context, fn, *args): key for key, args in tasks}
+            for f in as_completed(futures):
+                yield futures[f], f.result()
+    finally:
+        _CONTEXT = None
+
+
+def _dask_client(scheduler: str, workers: int):
+    import logging
+
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise DesignError([Problem("scheduler", scheduler, "processes (Dask is not installed: pip install "
+                                                           "'dask[distributed]')", argument=True)]) from None
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        return Client(cluster), cluster
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        reason = " ".join(str(exc).split())[:80] or type(exc).__name__
+        raise DesignError([Problem("scheduler", scheduler, f"a reachable Dask scheduler address (no answer in "
+                                                           f"{CONNECT_TIMEOUT_S:g} s: {reason})",
+                                   argument=True)]) from None
+    return client, None
+
+
+def _remote_version():
+    from codegen.version import __version__
+
+    return __version__
+
+
+def run_tasks(fn: Callable, context, tasks: list, scheduler: str = "processes", workers: int = 2) -> Iterator:
+    """Yield ``(key, fn(context, *args))`` for every ``(key, args)`` of ``tasks`` as each finishes.
+
+    A task that raises ends the iteration with its exception (the finished ones were yielded first).
+    """
+    if scheduler == "processes":
+        yield from _processes(fn, context, tasks, workers)
+        return
+    if not tasks:
+        return
+    import warnings
+
+    from codegen.version import __version__
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # Dask's own notices (ports, versions) stay off the terminal
+        client, cluster = _dask_client(scheduler, workers)
+        try:
+            if cluster is None:
+                versions = set(client.run(_remote_version).values())
+                if versions - {__version__}:
+                    raise DesignError([Problem("scheduler", scheduler, f"workers running codegen {__version__} "
+                                                                       f"(they run {', '.join(sorted(versions))})",
+                                               argument=True)])
+            from dask.distributed import as_completed
+
+            ctx = client.scatter(context, broadcast=True)
+            futures = {client.submit(fn, ctx, *args, key=f"codegen-study-{key}", pure=False): key
+                       for key, args in tasks}
+            for f in as_completed(futures):
+                yield futures[f], f.result()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
