@@ -594,18 +594,18 @@ def study(design: Design, samples: int, *, params: dict[str, str] | None = None,
 
     Returns
     -------
-    codegen.study.StudyResult
+    codegen.studies.StudyResult
         ``rows()``, ``summary()`` (median, 5 %/95 % quantiles per case and metric), ``metrics`` (cases x runs x
         4 array), ``plan.values`` (runs x quantities).
 
     Examples
     --------
     >>> import codegen
-    >>> r = codegen.study(codegen.load_design(), 4, duration_s=2.0, workers=1)
+    >>> r = codegen.studies(codegen.load_design(), 4, duration_s=2.0, workers=1)
     >>> r.cases, r.metrics.shape
     (('none', 'design'), (2, 4, 4))
     """
-    from codegen.study import run_study
+    from codegen.studies import run_study
 
     return run_study(_design(design), samples, params=params, shapers=tuple(shapers), seed=seed,
                      scheduler=scheduler, workers=workers, duration_s=duration_s, out=out, resume=resume,

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from codegen.cli import main
+from codegen.commands import REGISTRY
 
 FIELD = re.compile(r"^codegen( [a-z]+)?: (--[a-z-]+|COMMAND|--[a-z-]+ \S+): "
                    r"(got .+, expected .+|missing, expected .+)$")
@@ -21,7 +22,7 @@ FIELD = re.compile(r"^codegen( [a-z]+)?: (--[a-z-]+|COMMAND|--[a-z-]+ \S+): "
     (["report", "--samples", "1.5"], "codegen report: --samples: got '1.5', expected a whole number"),
     (["verify", "--target"], "codegen verify: --target: missing, expected a value after it"),
     (["simulate", "--bogus", "1"], "codegen: --bogus 1: got an unknown option"),
-    (["frob"], "codegen: COMMAND: got 'frob', expected one of new, design, simulate, build, verify, check, report"),
+    (["frob"], "codegen: COMMAND: got 'frob', expected one of " + ", ".join(REGISTRY)),
     ([], "codegen: COMMAND: missing"),
 ])
 def test_usage_errors_are_one_line(argv, start, capsys):

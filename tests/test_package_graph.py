@@ -23,7 +23,7 @@ PACKAGES = ("codegen", "firmware_sim")
 LAYERS: list[tuple[str, ...]] = [
     # foundations: no knowledge of plants, design files or C
     ("codegen.version", "codegen.errors", "codegen.jsonsafe", "codegen.expr", "codegen.resources",
-     "codegen.fileio", "codegen.detnum"),
+     "codegen.fileio", "codegen.detnum", "codegen.progress"),
     ("codegen.fsfaults", "codegen.lti", "codegen.numeric"),
     ("codegen.uncertain", "codegen.discrete"),
     ("codegen.cbuild",),
@@ -36,6 +36,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("codegen.emit",),                                    # C text
     ("codegen.targets",),                                 # toolchains and Cortex-M parts (no design)
     ("codegen.proof",),                                  # C compiled and proved against the references
+    ("codegen.studies",),                                  # robustness studies over many plants (Dask)
     ("codegen.review", "codegen.report"),                # what `design --json` and `report` print
     ("codegen.api",),                                     # the Python API
     ("codegen.commands",),                                # the CLI's sub-commands

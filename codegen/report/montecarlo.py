@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.progress import Progress
-from codegen.study.summary import summary_stats
+from codegen.studies.summary import summary_stats
 
 __all__ = ["MonteCarloResult", "sample_parameters", "run_monte_carlo", "summary_stats", "CHUNK_PLANTS"]
 

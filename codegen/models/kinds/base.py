@@ -187,7 +187,7 @@ class PlantModel(ABC):
         return points, drawn
 
     def study_axes(self) -> tuple[Parameter, ...]:
-        """The quantities a robustness study (:mod:`codegen.study`) samples, in drawing order, each with its
+        """The quantities a robustness study (:mod:`codegen.studies`) samples, in drawing order, each with its
         nominal value, range and unit: every uncertain parameter (what :meth:`sample` draws, in its order)."""
         return self.uncertain_parameters()
 

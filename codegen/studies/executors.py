@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterator
+from typing import Any
 
 from codegen.errors import DesignError, Problem
 
-__all__ = ["SCHEDULERS", "check_scheduler", "run_tasks", "describe"]
+__all__ = ["SCHEDULERS", "check_scheduler", "Executor", "describe"]
 
 SCHEDULERS = ("processes", "local")
 """The named executors; any other value must be a Dask scheduler address."""
@@ -98,38 +99,64 @@ def _remote_version():
     return __version__
 
 
-def run_tasks(fn: Callable, context, tasks: list, scheduler: str = "processes", workers: int = 2) -> Iterator:
-    """Yield ``(key, fn(context, *args))`` for every ``(key, args)`` of ``tasks`` as each finishes.
+class Executor:
+    """Where the tasks run, opened before any work (an unreachable scheduler is refused first).
 
-    A task that raises ends the iteration with its exception (the finished ones were yielded first).
+    Use as a context manager; :meth:`run` yields ``(key, fn(context, *args))`` for every ``(key, args)`` of
+    ``tasks`` as each finishes. A task that raises ends the iteration with its exception (the finished ones
+    were yielded first).
     """
-    if scheduler == "processes":
-        yield from _processes(fn, context, tasks, workers)
-        return
-    if not tasks:
-        return
-    import warnings
 
-    from codegen.version import __version__
+    def __init__(self, scheduler: str = "processes", workers: int = 2):
+        self.scheduler = scheduler
+        self.workers = workers
+        self.client: Any = None
+        self.cluster: Any = None
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")     # Dask's own notices (ports, versions) stay off the terminal
-        client, cluster = _dask_client(scheduler, workers)
-        try:
-            if cluster is None:
-                versions = set(client.run(_remote_version).values())
+    def __enter__(self) -> Executor:
+        if self.scheduler == "processes":
+            return self
+        import warnings
+
+        from codegen.version import __version__
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")     # Dask's own notices (ports, versions) stay off the terminal
+            self.client, self.cluster = _dask_client(self.scheduler, self.workers)
+            if self.cluster is None:
+                versions = set(self.client.run(_remote_version).values())
                 if versions - {__version__}:
-                    raise DesignError([Problem("scheduler", scheduler, f"workers running codegen {__version__} "
-                                                                       f"(they run {', '.join(sorted(versions))})",
+                    self.__exit__(None, None, None)
+                    raise DesignError([Problem("scheduler", self.scheduler, f"workers running codegen "
+                                               f"{__version__} (they run {', '.join(sorted(versions))})",
                                                argument=True)])
-            from dask.distributed import as_completed
+        return self
 
-            ctx = client.scatter(context, broadcast=True)
-            futures = {client.submit(fn, ctx, *args, key=f"codegen-study-{key}", pure=False): key
+    def __exit__(self, *exc) -> None:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        self.client = self.cluster = None
+
+    def run(self, fn: Callable, context, tasks: list) -> Iterator:
+        if self.client is None:
+            yield from _processes(fn, context, tasks, self.workers)
+            return
+        if not tasks:
+            return
+        import warnings
+
+        from dask.distributed import as_completed
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ctx = self.client.scatter(context, broadcast=True)
+            futures = {self.client.submit(fn, ctx, *args, key=f"codegen-study-{key}", pure=False): key
                        for key, args in tasks}
             for f in as_completed(futures):
                 yield futures[f], f.result()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()

@@ -1,10 +1,10 @@
 """A robustness study: every sampled plant in closed loop, for every shaper case, one row per run.
 
-:func:`run_study` draws the points (:mod:`codegen.study.sampling`), splits the runs into
+:func:`run_study` draws the points (:mod:`codegen.studies.sampling`), splits the runs into
 chunks of about :data:`TARGET_TASK_S` seconds each (measured on this machine before the
 study starts, or the chunk size given), runs them where the scheduler says
-(:mod:`codegen.study.executors`), keeps each finished chunk on disk when a table is asked
-for (:mod:`codegen.study.store`), and returns the rows with a summary per case.
+(:mod:`codegen.studies.executors`), keeps each finished chunk on disk when a table is asked
+for (:mod:`codegen.studies.store`), and returns the rows with a summary per case.
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.errors import DesignError, Problem, VerdictError
-from codegen.study.executors import check_scheduler, describe, run_tasks
-from codegen.study.runs import METRICS, Case, StudyContext, run_chunk
-from codegen.study.sampling import StudyPlan, plan_points
-from codegen.study.summary import summary_stats
+from codegen.studies.executors import Executor, check_scheduler, describe
+from codegen.studies.runs import METRICS, Case, StudyContext, run_chunk
+from codegen.studies.sampling import StudyPlan, plan_points
+from codegen.studies.summary import summary_stats
 
 __all__ = ["run_study", "StudyResult", "TARGET_TASK_S", "MAX_CHUNK_RUNS", "SHAPER_CASES"]
 
@@ -48,7 +48,7 @@ class StudyResult:
     cases : tuple of str
         The shaper cases, in row order.
     metrics : ndarray (cases, runs, 4)
-        :data:`codegen.study.runs.METRICS` of every run.
+        :data:`codegen.studies.runs.METRICS` of every run.
     columns : list of str
         The table's columns: ``run``, ``shaper``, one per axis (with its unit), one per metric.
     units : dict
@@ -147,13 +147,13 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
     samples : int
         Random draws (per grid point).
     params : dict, optional
-        Axis name -> distribution text (:mod:`codegen.study.sampling`); the others uniform over their ranges.
+        Axis name -> distribution text (:mod:`codegen.studies.sampling`); the others uniform over their ranges.
     shapers : sequence of str
         Cases: ``none``, ``design`` (the design's shaper) or a shaper type (the design's shaper with that
         type for every mode).
     seed : int
     scheduler : str
-        ``processes``, ``local`` or a Dask scheduler address (:mod:`codegen.study.executors`).
+        ``processes``, ``local`` or a Dask scheduler address (:mod:`codegen.studies.executors`).
     workers : int
         Local processes or LocalCluster workers (1..64).
     duration_s : float, optional
@@ -169,7 +169,7 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
         Where a progress bar is drawn (None: none).
     """
     from codegen.progress import Progress
-    from codegen.study.store import StudyStore
+    from codegen.studies.store import StudyStore
     from codegen.version import __version__
     from firmware_sim.scenarios import make_scenario
 
@@ -195,7 +195,7 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
         check_scheduler(scheduler)
     except DesignError as err:
         problems.extend(err.problems)
-    if problems:
+    if model is None or design.controller is None:
         raise DesignError(problems)
     try:
         plan = plan_points(model.study_axes(), params, samples, seed)
@@ -226,48 +226,49 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
                 "samples": plan.samples, "seed": plan.seed, "runs": plan.runs, "axes": plan.describe(),
                 "shapers": [c.name for c in cases], "duration_s": duration, "amplitude": sim.amplitude,
                 "columns": columns}
-    store = StudyStore(out, manifest, resume) if out is not None else None
-    k = chunk_runs or (store.chunk_runs if store is not None else None)
-    if k is None:
-        k = _calibrate(context, plan.values, workers)
-    if store is not None and store.chunk_runs is None:
-        store.set_chunk_runs(k)
-    done = store.finished() if store is not None else {}
-    metrics = np.full((len(cases), plan.runs, len(METRICS)), np.nan)
-    tasks = []
-    resumed = resumed_runs = 0
-    for c in range(len(cases)):
-        for start in range(0, plan.runs, k):
-            key = f"{c:02d}-{start:09d}"
-            stop = min(start + k, plan.runs)
-            if key in done and done[key].shape == (stop - start, len(METRICS)):
-                metrics[c, start:stop] = done[key]
-                resumed += 1
-                resumed_runs += stop - start
-            else:
-                tasks.append((key, (c, plan.values[start:stop])))
-    bar = Progress(len(cases) * plan.runs, "study", stream=progress)
-    bar.update(resumed_runs)
-    t0 = time.perf_counter()
-    finished = 0
-    try:
-        for key, part in run_tasks(run_chunk, context, tasks, scheduler, workers):
-            c, start = int(key[:2]), int(key[3:])
-            metrics[c, start:start + len(part)] = part
-            if store is not None:
-                store.keep(key, part)
-            finished += 1
-            bar.update(len(part))
-    except DesignError:
-        raise
-    except Exception as exc:      # a worker that died, a lost scheduler: what finished is kept
-        reason = " ".join(str(exc).split())[:120] or type(exc).__name__
-        kept = (f"the {finished + resumed} finished chunks are kept in {store.parts}; run the same study again "
-                f"with resume to finish it") if store is not None else "nothing was kept (no out table)"
-        raise VerdictError(f"study stopped after {finished} of {len(tasks)} tasks ({type(exc).__name__}: "
-                           f"{reason}); {kept}") from None
-    finally:
-        bar.close()
+    with Executor(scheduler, workers) as executor:
+        store = StudyStore(out, manifest, resume) if out is not None else None
+        k = chunk_runs or (store.chunk_runs if store is not None else None)
+        if k is None:
+            k = _calibrate(context, plan.values, workers)
+        if store is not None and store.chunk_runs is None:
+            store.set_chunk_runs(k)
+        done = store.finished() if store is not None else {}
+        metrics = np.full((len(cases), plan.runs, len(METRICS)), np.nan)
+        tasks = []
+        resumed = resumed_runs = 0
+        for c in range(len(cases)):
+            for start in range(0, plan.runs, k):
+                key = f"{c:02d}-{start:09d}"
+                stop = min(start + k, plan.runs)
+                if key in done and done[key].shape == (stop - start, len(METRICS)):
+                    metrics[c, start:stop] = done[key]
+                    resumed += 1
+                    resumed_runs += stop - start
+                else:
+                    tasks.append((key, (c, plan.values[start:stop])))
+        bar = Progress(len(cases) * plan.runs, "study", stream=progress)
+        bar.update(resumed_runs)
+        t0 = time.perf_counter()
+        finished = 0
+        try:
+            for key, part in executor.run(run_chunk, context, tasks):
+                c, start = int(key[:2]), int(key[3:])
+                metrics[c, start:start + len(part)] = part
+                if store is not None:
+                    store.keep(key, part)
+                finished += 1
+                bar.update(len(part))
+        except DesignError:
+            raise
+        except Exception as exc:      # a worker that died, a lost scheduler: what finished is kept
+            reason = " ".join(str(exc).split())[:120] or type(exc).__name__
+            kept = (f"the {finished + resumed} finished chunks are kept in {store.parts}; run the same study again "
+                    f"with resume to finish it") if store is not None else "nothing was kept (no out table)"
+            raise VerdictError(f"study stopped after {finished} of {len(tasks)} tasks ({type(exc).__name__}: "
+                               f"{reason}); {kept}") from None
+        finally:
+            bar.close()
     wall = time.perf_counter() - t0
     result = StudyResult(plan, tuple(c.name for c in cases), metrics, columns, units, describe(scheduler, workers),
                          k, wall, resumed)
