@@ -24,7 +24,8 @@ output rests: ``PlantModel.held_ratio`` at the sample's parameters), when the ba
 sensor and actuator (:func:`batchable`: a position encoder, an output code without a direction
 bit); otherwise (a speed encoder, a PWM with a direction bit) each sample runs one closed loop
 of :func:`firmware_sim.harness.simulate` with the float64 generated C (bit for bit the float64
-reference), in forked processes.
+reference). The runs are a study on local processes (:func:`codegen.studies.run_study`, what
+``codegen study`` runs): the report's figures and a study's rows are the same for the same seed.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.progress import Progress
+from codegen.report.quantities import quantities
 from codegen.studies.summary import summary_stats
 
 __all__ = ["MonteCarloResult", "sample_parameters", "run_monte_carlo", "summary_stats", "CHUNK_PLANTS"]
@@ -61,47 +62,6 @@ def batchable(design) -> bool:
 
     t = controller_tables(design)
     return t.sensor_kind == "encoder" and not t.sign_bit
-
-
-_SCALAR_JOB: tuple | None = None   # (design, factory, params, scenario, shaped, keys), inherited by forked workers
-
-
-def _scalar_chunk(bounds) -> list[dict]:
-    from firmware_sim.harness import simulate
-
-    assert _SCALAR_JOB is not None
-    design, factory, params, sc, shaped, keys = _SCALAR_JOB
-    out = []
-    for p in params[bounds[0]:bounds[1]]:
-        m = simulate(design, factory(), sc, shaper=shaped, params=p).metrics
-        out.append({k: m[k] for k in keys})
-    return out
-
-
-def _scalar_runs(design, params, sc, shaped: bool, keys, workers: int, bar) -> dict:
-    """Metrics of one run per sample with the float64 generated C (compiled once, here; forked workers)."""
-    from codegen.proof.controllers import c_controller_factory
-
-    global _SCALAR_JOB
-    chunks = [(a, min(a + SCALAR_CHUNK, len(params))) for a in range(0, len(params), SCALAR_CHUNK)]
-    rows: list[dict] = []
-    _SCALAR_JOB = (design, c_controller_factory(design, "float64"), params, sc, shaped, keys)
-    try:
-        if workers > 1 and len(chunks) > 1:
-            import multiprocessing
-
-            with multiprocessing.get_context("fork").Pool(min(workers, len(chunks))) as pool:
-                for part in pool.imap(_scalar_chunk, chunks):
-                    rows += part
-                    bar.update(len(part))
-        else:
-            for c in chunks:
-                part = _scalar_chunk(c)
-                rows += part
-                bar.update(len(part))
-    finally:
-        _SCALAR_JOB = None
-    return {k: np.array([np.nan if r[k] is None else r[k] for r in rows], dtype=float) for k in keys}
 
 
 def sample_parameters(design, n: int, seed: int):
@@ -184,37 +144,27 @@ class MonteCarloResult:
 
 def run_monte_carlo(design, n: int, *, seed: int = 0, duration_s: float, workers: int = 2,
                     stream=None) -> MonteCarloResult:
-    """Sample ``n`` plants and run each unshaped and shaped for ``duration_s`` (s); progress on ``stream``."""
-    from firmware_sim.batch import simulate_batch
-    from firmware_sim.scenarios import make_scenario
+    """Sample ``n`` plants and run each unshaped and shaped for ``duration_s`` (s); progress on ``stream``.
 
-    from codegen.report.quantities import quantities
+    The runs are a study (:func:`codegen.studies.run_study`: the same points for the same seed, the same
+    executor as ``codegen study``), in chunks of :data:`CHUNK_PLANTS` batched plants or
+    :data:`SCALAR_CHUNK` generated-C loops.
+    """
+    from codegen.studies import run_study
 
     q = quantities(design)
-    params, samples = sample_parameters(design, n, seed)
-    A = design.simulation.amplitude
-    sc = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=duration_s, amplitude_m=A)
-    bar = Progress(2 * n, "monte carlo", stream=stream)
-    metrics = {}
+    _, samples = sample_parameters(design, n, seed)
+    batched = batchable(design)
     t0 = time.perf_counter()
-    if not batchable(design):
-        for case, shaped in (("unshaped", False), ("shaped", True)):
-            metrics[case] = _scalar_runs(design, params, sc, shaped, q.metric_keys, workers, bar)
-        bar.close()
-        wall = time.perf_counter() - t0
-        return MonteCarloResult(samples, metrics, seed, duration_s, A, workers, wall, 2 * n * sc.n_steps,
-                                q.amplitude_key, SCALAR)
-    for case, shaped in (("unshaped", False), ("shaped", True)):
-        parts = []
-        for start in range(0, n, CHUNK_PLANTS):
-            chunk = params[start:start + CHUNK_PLANTS]
-            parts.append(simulate_batch(design, chunk, sc, shaper=shaped, workers=workers))
-            bar.update(len(chunk))
-        metrics[case] = {"settling_time_s": np.concatenate([p.settling_time_s for p in parts]),
-                         "overshoot_pct": np.concatenate([p.overshoot_pct for p in parts]),
-                         "max_abs_u": np.concatenate([p.max_abs_u for p in parts]),
-                         q.rms_key: np.concatenate([p.rms_vibration_accel for p in parts])}
-    bar.close()
+    study = run_study(design, n, seed=seed, workers=workers, duration_s=duration_s, shapers=("none", "design"),
+                      chunk_runs=CHUNK_PLANTS if batched else SCALAR_CHUNK, progress=stream, label="monte carlo")
     wall = time.perf_counter() - t0
-    return MonteCarloResult(samples, metrics, seed, duration_s, A, workers, wall, 2 * n * sc.n_steps,
-                            q.amplitude_key)
+    keys = q.metric_keys       # the study's METRICS, the RMS named as the report names it
+    metrics = {case: {k: study.metrics[c, :, j] for j, k in enumerate(keys)}
+               for c, case in enumerate(("unshaped", "shaped"))}
+    from firmware_sim.scenarios import make_scenario
+
+    steps = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=duration_s,
+                          amplitude_m=design.simulation.amplitude).n_steps
+    return MonteCarloResult(samples, metrics, seed, duration_s, design.simulation.amplitude, workers, wall,
+                            2 * n * steps, q.amplitude_key, BATCHED if batched else SCALAR)

@@ -137,7 +137,7 @@ def _calibrate(context: StudyContext, values: np.ndarray, workers: int) -> int:
 
 def run_study(design, samples: int, *, params: dict[str, str] | None = None, shapers=SHAPER_CASES, seed: int = 0,
               scheduler: str = "processes", workers: int = 2, duration_s: float | None = None, out=None,
-              resume: bool = False, chunk_runs: int | None = None, progress=None) -> StudyResult:
+              resume: bool = False, chunk_runs: int | None = None, progress=None, label: str = "study") -> StudyResult:
     """Run ``samples`` sampled plants (times the grid points) in closed loop for every shaper case.
 
     Parameters
@@ -167,6 +167,8 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
         Runs per task; default measured for about :data:`TARGET_TASK_S` s.
     progress : file, optional
         Where a progress bar is drawn (None: none).
+    label : str
+        The progress bar's label.
     """
     from codegen.progress import Progress
     from codegen.studies.store import StudyStore
@@ -247,7 +249,7 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
                     resumed_runs += stop - start
                 else:
                     tasks.append((key, (c, plan.values[start:stop])))
-        bar = Progress(len(cases) * plan.runs, "study", stream=progress)
+        bar = Progress(len(cases) * plan.runs, label, stream=progress)
         bar.update(resumed_runs)
         t0 = time.perf_counter()
         finished = 0

@@ -26,11 +26,35 @@ def designs():
 
 
 @pytest.mark.parametrize("name", PLANT_DESIGNS)
-def test_the_report_monte_carlo_figures_for_the_same_seed(designs, name):
+def test_every_row_is_the_single_closed_loop_at_its_point(designs, name):
+    """Each row is one scalar closed loop of the float64 reference (itself the generated C bit for bit) at the
+    row's point, the batched rows and the one-loop-per-point rows alike: settling, overshoot and peak input
+    to the bit. The RMS to 1e-14: the batch sums the squares step by step as it runs, the scalar run takes
+    numpy's pairwise mean of the recorded trajectory (the same squares, added in another order)."""
+    from codegen.proof.controllers import make_controller
+    from firmware_sim.harness import simulate
+    from firmware_sim.scenarios import make_scenario
+
     d = designs[name]
-    r = run_study(d, 6, seed=5, workers=2, duration_s=DURATION_S)
+    r = run_study(d, 5, seed=5, workers=2, duration_s=DURATION_S)
+    sc = make_scenario("step", period_s=d.sampling.control_period_s, duration_s=DURATION_S,
+                       amplitude_m=d.simulation.amplitude)
+    for c, shaped in enumerate((False, True)):
+        for i in (0, 4):
+            params = d.plant_model.study_point(r.plan.point(i))
+            m = simulate(d, make_controller(d, kind="reference", target="float64"), sc, shaper=shaped,
+                         params=params).metrics
+            rms = m.get("rms_vibration_accel", m.get("rms_payload_accel"))
+            want = [np.nan if v is None else v for v in (m["settling_time_s"], m["overshoot_pct"], m["max_abs_u"], rms)]
+            assert np.array_equal(r.metrics[c, i, :3], want[:3], equal_nan=True), (name, shaped, i)
+            assert r.metrics[c, i, 3] == pytest.approx(want[3], rel=1e-14, abs=0), (name, shaped, i)
+
+
+def test_the_report_monte_carlo_is_a_study(designs):
+    """The report's Monte Carlo runs on the study's machinery: its figures are the study's rows."""
+    d = designs["gantry_crane"]
     mc = run_monte_carlo(d, 6, seed=5, duration_s=DURATION_S, workers=1, stream=None)
-    assert r.cases == ("none", "design")
+    r = run_study(d, 6, seed=5, workers=2, duration_s=DURATION_S, chunk_runs=4)
     for c, case in enumerate(("unshaped", "shaped")):
         for j, key in enumerate(mc.metrics[case]):
             assert np.array_equal(r.metrics[c, :, j], mc.metrics[case][key], equal_nan=True), (case, key)
@@ -164,3 +188,30 @@ def test_a_dask_local_cluster_gives_the_same_rows(designs, name, tmp_path):
     assert dask.executor.startswith("Dask LocalCluster of 2")
     assert np.array_equal(local.metrics, dask.metrics, equal_nan=True)
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def _dies_on_the_last_chunk(context, case, values):
+    """A task function whose worker process dies (no exception, no cleanup) on the study's last chunk."""
+    import os
+
+    from codegen.studies.runs import run_chunk
+
+    if case == 1 and len(values) == 1:
+        os._exit(3)
+    return run_chunk(context, case, values)
+
+
+def test_a_worker_that_dies_loses_no_finished_rows(designs, tmp_path, monkeypatch):
+    d = designs["gantry_crane"]
+    out = tmp_path / "s.csv"
+    monkeypatch.setattr(study_module, "run_chunk", _dies_on_the_last_chunk)
+    # 7 runs in chunks of 3: 3 + 3 + 1 per case; the last chunk of the shaped case kills its process.
+    with pytest.raises(VerdictError, match="BrokenProcessPool.*kept in"):
+        run_study(d, 7, seed=4, workers=2, duration_s=DURATION_S, chunk_runs=3, out=out)
+    kept = sorted(p.name for p in (tmp_path / "s.csv.parts").glob("*.npy"))
+    assert "00-000000000.npy" in kept and "01-000000006.npy" not in kept
+    monkeypatch.undo()
+    r = run_study(d, 7, seed=4, workers=2, duration_s=DURATION_S, out=out, resume=True)
+    assert r.resumed_chunks == len(kept) and out.exists()
+    fresh = run_study(d, 7, seed=4, workers=1, duration_s=DURATION_S, chunk_runs=7)
+    assert np.array_equal(r.metrics, fresh.metrics, equal_nan=True)
