@@ -154,21 +154,32 @@ class StudyStore:
             os.fsync(f.fileno())
         os.replace(tmp, self.parts / f"{key}.npy")
 
-    def write_table(self, provenance: str, columns: list[str], rows: list[list]) -> None:
-        """Write the table (``columns`` and ``rows`` of values) and remove the parts folder."""
+    def write_table(self, provenance: str, result) -> None:
+        """Write ``result``'s table (a :class:`~codegen.studies.study.StudyResult`) whole, then remove the parts
+        folder. The CSV is streamed block by block: a table of millions of rows never sits in memory as text."""
         tmp = self.out.with_name(f".{self.out.name}.tmp")
         try:
             if self.out.suffix == ".parquet":
                 import pyarrow as pa
                 import pyarrow.parquet as pq
 
-                data = {c: [r[j] for r in rows] for j, c in enumerate(columns)}
-                table = pa.table(data).replace_schema_metadata({_PARQUET_KEY: provenance.encode()})
-                pq.write_table(table, tmp)
+                arrays = result.column_arrays()
+                table = pa.table({c: pa.array(a.tolist() if a.dtype == object else a)
+                                  for c, a in zip(result.columns, arrays)})
+                pq.write_table(table.replace_schema_metadata({_PARQUET_KEY: provenance.encode()}), tmp)
             else:
-                lines = [f"{PROVENANCE_PREFIX}: {provenance}", ",".join(columns)]
-                lines += [",".join(v if isinstance(v, str) else format_value(v) for v in r) for r in rows]
-                self._write_bytes(tmp, ("\n".join(lines) + "\n").encode())
+                with open(tmp, "wb") as f:
+                    f.write(f"{PROVENANCE_PREFIX}: {provenance}\n{','.join(result.columns)}\n".encode())
+                    block: list[str] = []
+                    for r in result.iter_rows():
+                        block.append(",".join(v if isinstance(v, str) else format_value(v) for v in r))
+                        if len(block) == 10_000:
+                            f.write(("\n".join(block) + "\n").encode())
+                            block = []
+                    if block:
+                        f.write(("\n".join(block) + "\n").encode())
+                    f.flush()
+                    os.fsync(f.fileno())
             os.replace(tmp, self.out)
         finally:
             if tmp.exists():

@@ -72,12 +72,23 @@ class StudyResult:
     wall_s: float
     resumed_chunks: int = 0
 
-    def rows(self) -> list[list]:
-        """One row per (case, run): run index and case as text, then the axis values and the metrics."""
-        out = []
+    def iter_rows(self):
+        """One row per (case, run), cases outermost: the run index and the case as text, then the axis values
+        and the metrics (floats)."""
         for c, case in enumerate(self.cases):
             for i in range(self.plan.runs):
-                out.append([str(i), case, *map(float, self.plan.values[i]), *map(float, self.metrics[c, i])])
+                yield [str(i), case, *map(float, self.plan.values[i]), *map(float, self.metrics[c, i])]
+
+    def rows(self) -> list[list]:
+        """:meth:`iter_rows` as a list."""
+        return list(self.iter_rows())
+
+    def column_arrays(self) -> list[np.ndarray]:
+        """The table's columns as arrays, in :attr:`columns` order (the rows of :meth:`iter_rows`)."""
+        n, cases = self.plan.runs, len(self.cases)
+        out = [np.tile(np.arange(n, dtype=np.int64), cases), np.repeat(np.array(self.cases, dtype=object), n)]
+        out += [np.tile(self.plan.values[:, j], cases) for j in range(self.plan.values.shape[1])]
+        out += [self.metrics[:, :, j].reshape(-1) for j in range(self.metrics.shape[2])]
         return out
 
     def summary(self) -> dict:
@@ -117,22 +128,39 @@ def _cases(design, shapers, path: str = "shapers") -> tuple:
     return tuple(cases)
 
 
-def _calibrate(context: StudyContext, values: np.ndarray, workers: int) -> int:
-    """Runs per task for about :data:`TARGET_TASK_S` s: a task's cost a + b k measured at k = 1 and 64 (or as
-    many runs as there are), never so many that a worker is left without a task."""
-    run_chunk(context, 0, values[:1])                 # compiles what the first call compiles
+CALIBRATION_S = 1.0
+"""Length of the calibration runs (s of simulated time): the cost of a task grows with its steps."""
+
+
+def _calibrate(context: StudyContext, values: np.ndarray, workers: int, amplitude: float) -> int:
+    """Runs per task for about :data:`TARGET_TASK_S` s of wall time.
+
+    A task's cost a + b k (k runs) is measured at k = 1 and 64 on runs of :data:`CALIBRATION_S` and scaled
+    to the study's length; the runs are then cut into equal tasks, a multiple of the workers in number.
+    """
+    from dataclasses import replace
+
+    from firmware_sim.scenarios import make_scenario
+
+    sc = context.scenario
+    short = make_scenario("step", period_s=sc.period_s, duration_s=min(CALIBRATION_S, sc.n_steps * sc.period_s),
+                          amplitude_m=amplitude)
+    probe = replace(context, scenario=short)
+    scale = sc.n_steps / short.n_steps
+    run_chunk(probe, 0, values[:1])                   # compiles what the first call compiles
     t0 = time.perf_counter()
-    run_chunk(context, 0, values[:1])
-    t1 = time.perf_counter() - t0
+    run_chunk(probe, 0, values[:1])
+    t1 = (time.perf_counter() - t0) * scale
     k = min(64, len(values))
     t0 = time.perf_counter()
-    run_chunk(context, 0, values[:k])
-    tk = time.perf_counter() - t0
-    b = max((tk - t1) / max(k - 1, 1), 1e-6)
+    run_chunk(probe, 0, values[:k])
+    tk = (time.perf_counter() - t0) * scale
+    b = max((tk - t1) / max(k - 1, 1), 1e-9)
     a = max(t1 - b, 0.0)
-    runs = (TARGET_TASK_S - a) / b if a < TARGET_TASK_S / 2 else a / b   # fixed cost at most half a task
-    spread = math.ceil(len(values) / max(workers, 1))
-    return int(min(max(1, math.ceil(runs)), spread, MAX_CHUNK_RUNS))
+    per_task = (TARGET_TASK_S - a) / b if a < TARGET_TASK_S / 2 else a / b   # fixed cost at most half a task
+    # A whole number of rounds: with 3 tasks on 2 workers the last round runs on one of them.
+    tasks = workers * math.ceil(math.ceil(len(values) / max(per_task, 1.0)) / workers)
+    return int(min(max(1, math.ceil(len(values) / tasks)), MAX_CHUNK_RUNS))
 
 
 def run_study(design, samples: int, *, params: dict[str, str] | None = None, shapers=SHAPER_CASES, seed: int = 0,
@@ -232,7 +260,7 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
         store = StudyStore(out, manifest, resume) if out is not None else None
         k = chunk_runs or (store.chunk_runs if store is not None else None)
         if k is None:
-            k = _calibrate(context, plan.values, workers)
+            k = _calibrate(context, plan.values, workers, sim.amplitude)
         if store is not None and store.chunk_runs is None:
             store.set_chunk_runs(k)
         done = store.finished() if store is not None else {}
@@ -279,5 +307,5 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
         provenance = (f"{manifest['tool']}; design {design.name} sha256 {design.sha256}; seed {plan.seed}; "
                       f"samples {plan.samples}; runs {plan.runs}; step of {sim.amplitude:g} for {duration:g} s; "
                       f"axes {axes}; shapers {', '.join(result.cases)}")
-        store.write_table(provenance, columns, result.rows())
+        store.write_table(provenance, result)
     return result
