@@ -43,7 +43,7 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "measure", "verify", "VerifyResult", "simulate", "study", "design_report", "NUMERIC_TARGETS",
+    "measure", "verify", "VerifyResult", "simulate", "study", "identify", "design_report", "NUMERIC_TARGETS",
 ]
 
 
@@ -601,7 +601,7 @@ def study(design: Design, samples: int, *, params: dict[str, str] | None = None,
     Examples
     --------
     >>> import codegen
-    >>> r = codegen.studies(codegen.load_design(), 4, duration_s=2.0, workers=1)
+    >>> r = codegen.study(codegen.load_design(), 4, duration_s=2.0, workers=1)
     >>> r.cases, r.metrics.shape
     (('none', 'design'), (2, 4, 4))
     """
@@ -610,6 +610,54 @@ def study(design: Design, samples: int, *, params: dict[str, str] | None = None,
     return run_study(_design(design), samples, params=params, shapers=tuple(shapers), seed=seed,
                      scheduler=scheduler, workers=workers, duration_s=duration_s, out=out, resume=resume,
                      chunk_runs=chunk_runs, progress=progress)
+
+
+def identify(design: Design, trace, *, time: str | None = None, input: str | None = None, outputs=None,
+             max_frequency_rad_s: float | None = None, memory_s: float | None = None):
+    """The lightly damped modes of a recorded trace (:mod:`codegen.sysid`).
+
+    Parameters
+    ----------
+    design : Design
+        Gives the defaults: the highest frequency of interest is twice the highest mode of the design's
+        shaper (its computed or explicit modes), the impulse-response memory four decay times of its
+        slowest-decaying mode (at least 2 s, at most the record over 3.5).
+    trace : path or codegen.sysid.Trace
+        A CSV file (a header row; ``time`` default the first column, ``input`` the second, ``outputs``
+        every other) or a trace built with :func:`codegen.sysid.trace_from_arrays`.
+    max_frequency_rad_s, memory_s : float, optional
+        Override the defaults (rad/s, s).
+
+    Returns
+    -------
+    codegen.sysid.Identification
+        ``modes`` (``wn_rad_s``, ``zeta``, ``wn_std``, ``zeta_std``, ``energy``) and ``fit``; ``to_dict()``.
+    """
+    from codegen.sysid import Trace, identify_modes, read_trace
+
+    design = _design(design)
+    tr = trace if isinstance(trace, Trace) else read_trace(_path(trace, "trace"), time=time, input=input,
+                                                           outputs=outputs)
+    modes = design_shaper(design).modes if design.shaper is not None else ()
+    problems = []
+    if max_frequency_rad_s is None:
+        if not modes:
+            problems.append(Problem("max_frequency_rad_s", Problem.MISSING, "a frequency in rad/s (the design has "
+                                                                             "no [shaper] modes to take it from)",
+                                    argument=True))
+        else:
+            max_frequency_rad_s = 2.0 * max(m.wn for m in modes)
+    elif not (_finite(max_frequency_rad_s) and max_frequency_rad_s > 0):
+        problems.append(Problem("max_frequency_rad_s", max_frequency_rad_s, "a number > 0 (rad/s)", argument=True))
+    if memory_s is None:
+        slowest = min((m.zeta * m.wn for m in modes if m.zeta > 0), default=None)
+        memory_s = min(max(4.0 / slowest if slowest else 10.0, 2.0), tr.duration_s / 3.5)
+    elif not (_finite(memory_s) and 0 < memory_s <= tr.duration_s / 3):
+        problems.append(Problem("memory_s", memory_s, f"a number > 0 and <= {tr.duration_s / 3:.4g} (s: a third "
+                                                      f"of the record)", argument=True))
+    if problems or max_frequency_rad_s is None:
+        raise DesignError(problems)
+    return identify_modes(tr, max_frequency_rad_s=float(max_frequency_rad_s), memory_s=float(memory_s))
 
 
 def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:

@@ -28,7 +28,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("codegen.uncertain", "codegen.discrete"),
     ("codegen.cbuild",),
     ("codegen.models",),                                  # plant models
-    ("codegen.qft", "codegen.shaper", "codegen.fixed"),   # engines: know no file format, no report
+    ("codegen.qft", "codegen.shaper", "codegen.fixed", "codegen.sysid"),   # engines: no file format, no report
     ("codegen.design",),                                  # the design file: schema, section parsers, physics
     ("codegen.tables", "codegen.sampled_loop"),           # design -> numbers every target is built from
     ("codegen.reference",),                               # Python references of the C

@@ -5,13 +5,14 @@ Each module defines ``HELP`` (one line), ``add_arguments(parser)`` and
 listed here in the order ``codegen --help`` shows them.
 """
 
-from codegen.commands import build, check, design, new, report, simulate, study, verify
+from codegen.commands import build, check, design, identify, new, report, simulate, study, verify
 
 REGISTRY = {
     "new": new,
     "design": design,
     "simulate": simulate,
     "study": study,
+    "identify": identify,
     "build": build,
     "verify": verify,
     "check": check,

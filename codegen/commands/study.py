@@ -69,25 +69,40 @@ def _fmt(stats: dict) -> str:
     return text + (f" ({stats['not_settled']} not settled)" if stats.get("not_settled") else "")
 
 
+def _stop_on_sigterm() -> None:
+    """SIGTERM stops a study as Ctrl-C does: the finished chunks kept, one line, exit 1."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def run(args, out) -> int:
     from codegen import api
 
     design = api.load_design(args.design)
+    _stop_on_sigterm()
     result = api.study(design, args.samples, params=_params(args.param), shapers=args.shaper or ("none", "design"),
                        seed=args.seed, scheduler=args.scheduler, workers=args.workers, duration_s=args.duration,
                        out=args.out, resume=args.resume, chunk_runs=args.chunk_runs, progress=sys.stderr)
     summary = result.summary()
     summary["executor"] = result.executor
     summary["chunk_runs"] = result.chunk_runs
+    summary["resumed_chunks"] = result.resumed_chunks
+    summary["columns"] = result.columns
     if args.out is not None:
         summary["out"] = args.out
     if args.json:
         out(summary)
         return 0
     print(f"{design.name}: {summary['runs']:,} runs per shaper case on {result.executor} "
-          f"({result.chunk_runs} runs per task, {result.wall_s:.1f} s)")
+          f"({result.chunk_runs} runs per task, {result.wall_s:.1f} s"
+          + (f"; {result.resumed_chunks} tasks kept from the interrupted run" if result.resumed_chunks else "") + ")")
     for name, d in summary["axes"].items():
-        print(f"  {name}: {d['distribution']} {d['unit']}".rstrip())
+        unit = d["unit"] if d["unit"] not in ("-", "1") else ""
+        print(f"  {name}: {d['distribution']} {unit}".rstrip())
     print("median [5 %, 95 %] per shaper case:")
     for case, per in summary["cases"].items():
         cells = "; ".join(f"{label} {_fmt(per[key])}" for key, label in METRIC_LABELS)

@@ -14,6 +14,7 @@ so a study's rows are the same whichever ran them.
 from __future__ import annotations
 
 import re
+import uuid
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -52,6 +53,10 @@ def _with_context(fn, *args):
     return fn(_CONTEXT, *args)
 
 
+IN_FLIGHT_PER_WORKER = 4
+"""Tasks submitted ahead per worker: a study of many tasks never holds them all as futures."""
+
+
 def _processes(fn, context, tasks, workers: int) -> Iterator:
     global _CONTEXT
     if workers <= 1 or len(tasks) <= 1:
@@ -59,14 +64,33 @@ def _processes(fn, context, tasks, workers: int) -> Iterator:
             yield key, fn(context, *args)
         return
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     _CONTEXT = context
+    pool = ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("fork"))
     try:
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("fork")) as pool:
-            futures = {pool.submit(_with_context, fn, *args): key for key, args in tasks}
-            for f in as_completed(futures):
-                yield futures[f], f.result()
+        queue = iter(tasks)
+        pending: dict = {}
+        for key, args in queue:
+            pending[pool.submit(_with_context, fn, *args)] = key
+            if len(pending) >= IN_FLIGHT_PER_WORKER * workers:
+                break
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                key = pending.pop(f)
+                yield key, f.result()
+                nxt = next(queue, None)
+                if nxt is not None:
+                    pending[pool.submit(_with_context, fn, *nxt[1])] = nxt[0]
+    except BaseException:
+        # Ctrl-C, SIGTERM or a failed task: stop the workers now rather than finish the queue.
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    else:
+        pool.shutdown()
     finally:
         _CONTEXT = None
 
@@ -124,12 +148,20 @@ class Executor:
             warnings.simplefilter("ignore")     # Dask's own notices (ports, versions) stay off the terminal
             self.client, self.cluster = _dask_client(self.scheduler, self.workers)
             if self.cluster is None:
-                versions = set(self.client.run(_remote_version).values())
-                if versions - {__version__}:
+                problem = None
+                try:
+                    versions = set(self.client.run(_remote_version).values())
+                except Exception as exc:        # a worker without this package
+                    problem = (f"workers that import codegen {__version__} (they fail: "
+                               f"{' '.join(str(exc).split())[:80]})")
+                else:
+                    if not versions:
+                        problem = "a scheduler with at least one worker (it has none)"
+                    elif versions - {__version__}:
+                        problem = f"workers running codegen {__version__} (they run {', '.join(sorted(versions))})"
+                if problem is not None:
                     self.__exit__(None, None, None)
-                    raise DesignError([Problem("scheduler", self.scheduler, f"workers running codegen "
-                                               f"{__version__} (they run {', '.join(sorted(versions))})",
-                                               argument=True)])
+                    raise DesignError([Problem("scheduler", self.scheduler, problem, argument=True)])
         return self
 
     def __exit__(self, *exc) -> None:
@@ -156,7 +188,19 @@ class Executor:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             ctx = self.client.scatter(context, broadcast=True)
-            futures = {self.client.submit(fn, ctx, *args, key=f"codegen-study-{key}", pure=False): key
-                       for key, args in tasks}
-            for f in as_completed(futures):
-                yield futures[f], f.result()
+            # Keys unique to this run: two studies on one scheduler must never share a result.
+            token = uuid.uuid4().hex
+            queue = iter(tasks)
+            window = IN_FLIGHT_PER_WORKER * max(1, len(self.client.scheduler_info().get("workers", {})))
+            first = [next(queue) for _ in range(min(window, len(tasks)))]
+            futures = {self.client.submit(fn, ctx, *args, key=f"codegen-study-{token}-{key}", pure=False): key
+                       for key, args in first}
+            ac = as_completed(list(futures))
+            for f in ac:
+                key = futures.pop(f)
+                yield key, f.result()
+                nxt = next(queue, None)
+                if nxt is not None:
+                    g = self.client.submit(fn, ctx, *nxt[1], key=f"codegen-study-{token}-{nxt[0]}", pure=False)
+                    futures[g] = nxt[0]
+                    ac.add(g)

@@ -42,7 +42,7 @@ _FORMS = {
     "uniform": re.compile(r"^uniform$"),
     "uniform_range": re.compile(rf"^uniform\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)$"),
     "normal": re.compile(rf"^normal\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)$"),
-    "grid": re.compile(r"^grid\(\s*(\d{1,7})\s*\)$"),
+    "grid": re.compile(r"^grid\(\s*(\d{1,12})\s*\)$"),
     "value": re.compile(rf"^({_NUMBER})$"),
 }
 EXPECTED = "uniform, uniform(a, b), normal(mean, std), grid(k) or a number"
@@ -107,8 +107,9 @@ def parse_distribution(text: str, axis, path: str = "params") -> Distribution:
         mean, std = float(m[1]), float(m[2])
         if not (lo < hi and lo <= mean <= hi):
             raise bad(f"normal(mean, std) with the mean {inside}")
-        if not (math.isfinite(std) and std > 0):
-            raise bad("normal(mean, std) with std > 0")
+        if not (math.isfinite(std) and 0 < std <= 100 * (hi - lo)):
+            raise bad(f"normal(mean, std) with 0 < std <= {100 * (hi - lo):g} (100 x the range; wider is "
+                      f"uniform over it)")
         return Distribution("normal", mean, std, lo=lo, hi=hi)
     m = _FORMS["grid"].match(t)
     if m:

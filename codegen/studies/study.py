@@ -26,14 +26,19 @@ __all__ = ["run_study", "StudyResult", "TARGET_TASK_S", "MAX_CHUNK_RUNS", "SHAPE
 TARGET_TASK_S = 1.0
 """Wall time a task aims at (s): long enough that scheduling costs little, short enough to balance and resume."""
 MAX_CHUNK_RUNS = 100_000
+MAX_TASKS = 100_000
+"""Most tasks a study is cut into (chunks grow past ``chunk_runs`` when needed): bounded files and futures."""
 SHAPER_CASES = ("none", "design")
 """Case names besides the shaper types: the reference unshaped, the design's own shaper."""
 
 
 def _keyed(name: str, unit: str) -> str:
+    """A column name: the quantity's name and its unit's suffix, letters, digits and underscores only."""
+    import re
+
     from codegen.models.kinds.base import unit_suffix
 
-    suffix = unit_suffix(unit)
+    suffix = re.sub(r"[^A-Za-z0-9_]", "_", unit_suffix(unit).replace("%", "pct"))
     return f"{name}_{suffix}" if suffix else name
 
 
@@ -256,13 +261,23 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
                 "samples": plan.samples, "seed": plan.seed, "runs": plan.runs, "axes": plan.describe(),
                 "shapers": [c.name for c in cases], "duration_s": duration, "amplitude": sim.amplitude,
                 "columns": columns}
+    # The table's path is checked before a cluster starts or a run is made.
+    store = StudyStore(out, manifest, resume) if out is not None else None
+    held = store.chunk_runs if store is not None else None
+    if held is not None and chunk_runs is not None and chunk_runs != held:
+        raise DesignError([Problem("chunk_runs", chunk_runs, f"{held} (the chunk size of the study being resumed) "
+                                                             f"or none", argument=True)])
     with Executor(scheduler, workers) as executor:
-        store = StudyStore(out, manifest, resume) if out is not None else None
-        k = chunk_runs or (store.chunk_runs if store is not None else None)
+        k = chunk_runs or held
         if k is None:
-            k = _calibrate(context, plan.values, workers, sim.amplitude)
-        if store is not None and store.chunk_runs is None:
-            store.set_chunk_runs(k)
+            try:
+                k = _calibrate(context, plan.values, workers, sim.amplitude)
+            except KeyboardInterrupt:
+                raise VerdictError("study stopped before its first task (interrupted); nothing was kept") from None
+        if held is None:     # at most MAX_TASKS tasks, whatever the chunk size asked or measured
+            k = max(k, math.ceil(plan.runs * len(cases) / MAX_TASKS))
+        if store is not None:
+            store.begin(k)
         done = store.finished() if store is not None else {}
         metrics = np.full((len(cases), plan.runs, len(METRICS)), np.nan)
         tasks = []
@@ -291,12 +306,12 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
                 bar.update(len(part))
         except DesignError:
             raise
-        except Exception as exc:      # a worker that died, a lost scheduler: what finished is kept
-            reason = " ".join(str(exc).split())[:120] or type(exc).__name__
+        except (Exception, KeyboardInterrupt) as exc:   # a worker that died, a lost scheduler, Ctrl-C, SIGTERM
+            what = "interrupted" if isinstance(exc, KeyboardInterrupt) else (
+                f"{type(exc).__name__}: {' '.join(str(exc).split())[:120] or type(exc).__name__}")
             kept = (f"the {finished + resumed} finished chunks are kept in {store.parts}; run the same study again "
                     f"with resume to finish it") if store is not None else "nothing was kept (no out table)"
-            raise VerdictError(f"study stopped after {finished} of {len(tasks)} tasks ({type(exc).__name__}: "
-                               f"{reason}); {kept}") from None
+            raise VerdictError(f"study stopped after {finished} of {len(tasks)} tasks ({what}); {kept}") from None
         finally:
             bar.close()
     wall = time.perf_counter() - t0
@@ -304,7 +319,7 @@ def run_study(design, samples: int, *, params: dict[str, str] | None = None, sha
                          k, wall, resumed)
     if store is not None:
         axes = ", ".join(f"{n}={d['distribution']}" for n, d in plan.describe().items())
-        provenance = (f"{manifest['tool']}; design {design.name} sha256 {design.sha256}; seed {plan.seed}; "
+        provenance = (f"{__version__}; design {design.name} sha256 {design.sha256}; seed {plan.seed}; "
                       f"samples {plan.samples}; runs {plan.runs}; step of {sim.amplitude:g} for {duration:g} s; "
                       f"axes {axes}; shapers {', '.join(result.cases)}")
         store.write_table(provenance, result)

@@ -33,6 +33,24 @@ def test_default_points_are_the_monte_carlo_points(name):
         assert a.min <= plan.values[:, j].min() and plan.values[:, j].max() <= a.max
 
 
+def test_a_pendulum_without_a_payload_range_is_the_monte_carlo_too():
+    """A fixed payload draws nothing in the report's sampling either: the runs are the report's samples."""
+    from dataclasses import replace
+
+    d = load_design("builtin:pendulum")
+    d = replace(d, plant=replace(d.plant, payload=None))
+    model = d.plant_model if d.plant_model.payload_range_kg is None else None
+    if model is None:       # the model is derived from the PlantSpec
+        from codegen.models.kinds import Pendulum2Plant
+
+        model = Pendulum2Plant.from_spec(d.plant)
+    assert model.payload_range_kg is None
+    plan = plan_points(model.study_axes(), None, 9, 4)
+    params, samples = sample_parameters(d, 9, 4)
+    assert [model.study_point(plan.point(i)) for i in range(9)] == params
+    assert np.array_equal(samples["k_M"], plan.values[:, 1])
+
+
 def test_uniform_subrange_and_value():
     plan = plan_points((AXIS, Parameter("k", 1.0, 0.5, 1.5, "-")), {"m": "uniform(1.5, 2.5)", "k": "1.25"}, 500, 0)
     m, k = plan.values[:, 0], plan.values[:, 1]
@@ -70,10 +88,12 @@ def test_grid_axes_form_a_full_factorial_with_samples_at_each_point():
     ("uniform(0.5, 2)", "inside m's declared range [1, 3] kg"),
     ("uniform(2, 2)", "a < b"),
     ("normal(4, 1)", "the mean inside"),
-    ("normal(2, 0)", "std > 0"),
+    ("normal(2, 0)", "0 < std <= 200"),
+    ("normal(2, 1e13)", "0 < std <= 200 (100 x the range"),
     ("normal(2, nan)", "uniform, uniform(a, b)"),
     ("grid(1)", "2 <= k <= 1000"),
     ("grid(5000)", "2 <= k <= 1000"),
+    ("grid(99999999)", "2 <= k <= 1000"),
     ("7", "a value inside"),
     ("__import__('os')", "uniform, uniform(a, b), normal(mean, std), grid(k) or a number"),
     ("uniform(1, 2) + 1", "uniform, uniform(a, b)"),

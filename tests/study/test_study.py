@@ -215,3 +215,86 @@ def test_a_worker_that_dies_loses_no_finished_rows(designs, tmp_path, monkeypatc
     assert r.resumed_chunks == len(kept) and out.exists()
     fresh = run_study(d, 7, seed=4, workers=1, duration_s=DURATION_S, chunk_runs=7)
     assert np.array_equal(r.metrics, fresh.metrics, equal_nan=True)
+
+
+def test_nothing_is_touched_that_the_tool_did_not_write(designs, tmp_path):
+    d = designs["gantry_crane"]
+    decoy = tmp_path / ".s.csv.tmp"          # a user's file where a fixed temporary name would have gone
+    decoy.write_text("mine")
+    run_study(d, 2, workers=1, duration_s=DURATION_S, chunk_runs=2, out=tmp_path / "s.csv")
+    assert decoy.read_text() == "mine"
+    parts = tmp_path / "u.csv.parts"         # a folder with a manifest-like file that is not a study's
+    parts.mkdir()
+    (parts / "manifest.json").write_text("{}")
+    (parts / "important.txt").write_text("keep")
+    with pytest.raises(DesignError, match="did not write"):
+        run_study(d, 2, workers=1, duration_s=DURATION_S, chunk_runs=2, out=tmp_path / "u.csv", resume=True)
+    assert sorted(p.name for p in parts.iterdir()) == ["important.txt", "manifest.json"]
+    for bad in ("", ".", "/", "x/.csv"):
+        with pytest.raises(DesignError, match="ending in .csv or .parquet"):
+            run_study(d, 2, workers=1, duration_s=DURATION_S, out=bad)
+
+
+def test_an_unfinished_study_is_resumed_or_refused_never_dropped(designs, tmp_path, monkeypatch):
+    d = designs["gantry_crane"]
+    out = tmp_path / "s.csv"
+    real = study_module.run_chunk
+    calls = []
+
+    def dies_on_the_second(context, case, values):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(context, case, values)
+
+    monkeypatch.setattr(study_module, "run_chunk", dies_on_the_second)
+    with pytest.raises(VerdictError, match=r"study stopped after 1 of 4 tasks \(interrupted\).*kept in"):
+        run_study(d, 4, seed=2, workers=1, duration_s=DURATION_S, chunk_runs=2, out=out)
+    monkeypatch.undo()
+    kept = sorted(p.name for p in (tmp_path / "s.csv.parts").iterdir())
+    with pytest.raises(DesignError, match="holds no unfinished study .it does: add resume"):
+        run_study(d, 4, seed=2, workers=1, duration_s=DURATION_S, chunk_runs=2, out=out)
+    with pytest.raises(DesignError, match="2 .the chunk size of the study being resumed"):
+        run_study(d, 4, seed=2, workers=1, duration_s=DURATION_S, chunk_runs=3, out=out, resume=True)
+    assert sorted(p.name for p in (tmp_path / "s.csv.parts").iterdir()) == kept
+    r = run_study(d, 4, seed=2, workers=1, duration_s=DURATION_S, out=out, resume=True)
+    assert r.resumed_chunks == 1 and out.exists()
+
+
+def test_a_study_killed_before_its_chunk_size_was_known_leaves_nothing(designs, tmp_path, monkeypatch):
+    """Interrupted while measuring its chunk size, a study has written nothing: --resume starts it afresh."""
+    d = designs["gantry_crane"]
+    out = tmp_path / "s.csv"
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study_module, "_calibrate", interrupted)
+    with pytest.raises(VerdictError, match=r"study stopped before its first task \(interrupted\); nothing was kept"):
+        run_study(d, 3, seed=2, workers=1, duration_s=DURATION_S, out=out)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    r = run_study(d, 3, seed=2, workers=1, duration_s=DURATION_S, out=out, resume=True)
+    assert r.resumed_chunks == 0 and out.read_text().startswith("# codegen study 0.")
+
+
+@pytest.mark.slow
+def test_two_studies_on_one_scheduler_keep_their_own_rows(tmp_path):
+    """Two users send studies to one Dask scheduler at once: each gets its own rows (task keys unique per run)."""
+    import subprocess
+    import sys
+
+    distributed = pytest.importorskip("dask.distributed")
+    base = ["study", "--design", "builtin:dc_motor_speed", "--samples", "6", "--duration", str(DURATION_S),
+            "--chunk-runs", "1", "--workers", "1"]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        procs = [subprocess.Popen([sys.executable, "-m", "codegen", *base, "--seed", str(s), "--scheduler",
+                                   cl.scheduler_address, "--out", str(tmp_path / f"remote{s}.csv")],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for s in (1, 2)]
+        errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errs
+    for s in (1, 2):
+        local = subprocess.run([sys.executable, "-m", "codegen", *base, "--seed", str(s), "--out",
+                                str(tmp_path / f"local{s}.csv")], capture_output=True, timeout=300)
+        assert local.returncode == 0
+        assert (tmp_path / f"remote{s}.csv").read_bytes() == (tmp_path / f"local{s}.csv").read_bytes()

@@ -77,3 +77,25 @@ def test_an_unreachable_scheduler_is_one_line_in_bounded_time(tmp_path):
                            "scheduler address"), p.stderr
     assert wall < 60
     assert list(tmp_path.iterdir()) == []          # neither the table nor its parts folder
+
+
+@pytest.mark.slow
+def test_sigterm_stops_the_study_with_one_line_and_keeps_the_finished_chunks(tmp_path):
+    import signal
+
+    out = tmp_path / "r.csv"
+    p = subprocess.Popen([sys.executable, "-m", "codegen", "study", "--samples", "400", "--duration", "30",
+                          "--workers", "2", "--chunk-runs", "10", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    parts = tmp_path / "r.csv.parts"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(parts.glob("*.npy")):
+        time.sleep(0.2)
+    assert list(parts.glob("*.npy")), "no chunk finished in 2 minutes"
+    p.send_signal(signal.SIGTERM)
+    stdout, stderr = p.communicate(timeout=60)
+    lines = [ln for ln in stderr.splitlines() if not ln.startswith("study [")]
+    assert p.returncode == 1 and stdout == ""
+    assert len(lines) == 1 and re.match(r"^codegen study: study stopped after \d+ of \d+ tasks \(interrupted\); "
+                                        r"the \d+ finished chunks are kept in .*r\.csv\.parts", lines[0]), stderr
+    assert not out.exists() and list(parts.glob("*.npy"))

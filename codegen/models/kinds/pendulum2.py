@@ -128,7 +128,9 @@ class Pendulum2Plant(PlantModel):
         ``payload_mass_kg``, ``k_M``, ``k_c``, ``lumped_mass_kg``, ``slider_friction_ns_per_m``.
         """
         rng = np.random.default_rng(seed)
-        drawn = {a.name: rng.uniform(a.min, a.max, n) for a in self.study_axes()}
+        # A fixed axis (no payload range) draws nothing, as a study holds it (codegen.studies.sampling).
+        drawn = {a.name: rng.uniform(a.min, a.max, n) if a.min < a.max else np.full(n, float(a.min))
+                 for a in self.study_axes()}
         params = [self.study_point({k: float(v[i]) for k, v in drawn.items()}) for i in range(n)]
         mp, k_m, k_c = drawn["mp"], drawn["k_M"], drawn["k_c"]
         samples = {"payload_mass_kg": mp, "k_M": k_m, "k_c": k_c,

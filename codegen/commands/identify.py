@@ -1,0 +1,49 @@
+"""``codegen identify``: the vibration modes of a recorded trace."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = ("identify the lightly damped modes (wn, zeta, their spread, their share of the vibration) from a recorded "
+        "trace of the excitation and measured outputs (CSV)")
+
+OPTION_FIELDS = {"trace": "--trace", "time": "--time", "input": "--input", "outputs": "--output",
+                 "max_frequency_rad_s": "--max-frequency", "memory_s": "--memory"}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trace", required=True, metavar="TRACE.csv",
+                   help="the record: a header row naming the columns (a unit may follow in brackets), then one row "
+                        "per sample, uniformly sampled")
+    p.add_argument("--time", default=None, metavar="COL", help="time column in s (default: the first)")
+    p.add_argument("--input", default=None, metavar="COL",
+                   help="the excitation: the command or reference column (default: the second)")
+    p.add_argument("--output", action="append", default=None, metavar="COL",
+                   help="a measured output column, repeatable (default: every other column)")
+    p.add_argument("--max-frequency", type=float, default=None, metavar="RAD_S",
+                   help="highest frequency of interest in rad/s (default: twice the design's highest shaper mode)")
+    p.add_argument("--memory", type=float, default=None, metavar="S",
+                   help="impulse response fitted, in s (default: four decay times of the design's slowest mode)")
+    p.add_argument("--json", action="store_true", help='print {"modes": [...], "fit": {...}}')
+
+
+def run(args, out) -> int:
+    from codegen import api
+
+    design = api.load_design(args.design)
+    result = api.identify(design, args.trace, time=args.time, input=args.input, outputs=args.output,
+                          max_frequency_rad_s=args.max_frequency, memory_s=args.memory)
+    if args.json:
+        out(result.to_dict())
+        return 0
+    f = result.fit
+    print(f"{f['record_s']:.4g} s of {f['input']} -> {', '.join(f['outputs'])}: ERA on {f['markov_parameters']} "
+          f"Markov parameters ({f['memory_s']:.3g} s at {f['sample_period_s']:.4g} s), orders "
+          f"{f['orders'][0]}-{f['orders'][-1]}")
+    if not result.modes:
+        print("no lightly damped mode is stable across the model orders")
+    for m in result.modes:
+        print(f"  wn {m.wn_rad_s:.4f} rad/s (+-{m.wn_std:.2g}), zeta {m.zeta:.4f} (+-{m.zeta_std:.2g}), "
+              f"{100 * m.energy:.1f} % of the vibration")
+    print(f"the modes carry {100 * f['modes_share_of_response']:.1f} % of the response")
+    return 0

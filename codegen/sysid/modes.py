@@ -1,0 +1,294 @@
+"""Lightly damped modes from a recorded trace: Markov parameters by least squares, then ERA.
+
+The method (python-control's implementations; Juang and Pappa's eigensystem realization
+algorithm on observer-free Markov parameters):
+
+1. the trace is low-pass filtered and decimated (zero-phase FIR, :func:`scipy.signal.decimate`)
+   to a sample period whose Nyquist frequency is just above ``max_frequency_rad_s``, so that
+   the least-squares problem has few unknowns and the modes sit well inside the unit circle;
+2. the first samples of the impulse response from the excitation to every output (the Markov
+   parameters, :func:`control.markov`) are fitted by least squares over the whole record
+   (``memory_s`` of response: it must have decayed by then), after the first sample's values
+   are subtracted (the record starts at rest);
+3. :func:`control.eigensys_realization` realizes state-space models of several orders from
+   their Hankel matrix; the discrete poles map to continuous ones (s = ln z / dt);
+4. the poles of the highest order are refined by a prediction-error fit: the output-error of a
+   modal model (each pole a first-order discrete mode of the zero-order-held input, the residues
+   and the direct term solved by linear least squares for given poles: a separable least-squares
+   problem) is minimized over the poles (:func:`scipy.optimize.least_squares`), the outputs each
+   scaled by their RMS. The standard errors of each pair's ``wn`` and ``zeta`` come from the fit's
+   Jacobian and residual (``sigma^2 (J^T J)^-1``: valid for white measurement noise, an
+   underestimate where the residual is coloured);
+5. a mode is a refined pair that is lightly damped (``zeta < max_zeta``), below the decimated
+   Nyquist frequency, determined by the fit (standard error of ``wn`` under 5 %), and carries at
+   least :data:`MIN_SHARE` of the vibration. Its ``energy`` is its share of the vibration: its
+   modal contribution to the fitted impulse response, squared and summed over outputs and time,
+   over the same sum for every lightly damped pair (``fit.modes_share_of_response``: what the
+   identified modes carry of the whole response, rigid-body and well-damped poles included).
+   ``orders_found`` counts the ERA orders that found the pair again (within 2 % in wn, 30 % in
+   zeta): a stabilization check beside the fit.
+
+Assumptions: the excitation is measured, the record starts at rest, the system is linear
+about its operating point and time-invariant over the record, and the noise is independent of
+the excitation. Limits: a mode needs several of its periods in the record and excitation at its
+frequency (a chirp that stops below a mode leaves it unexcited); modes closer together than
+the record's frequency resolution (2 pi / duration) merge; heavily damped poles are not modes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from codegen.errors import DesignError, Problem
+
+__all__ = ["IdentifiedMode", "Identification", "identify_modes", "MAX_ZETA"]
+
+MAX_ZETA = 0.6
+"""Poles more damped than this are not reported as vibration modes (-)."""
+MIN_SHARE = 0.01
+"""A lightly damped pole carrying less of the vibration than this (-) is not reported."""
+_MATCH_WN = 0.02
+_MATCH_ZETA = 0.30
+_DUPLICATE_SPREAD = 0.15
+
+
+@dataclass(frozen=True)
+class IdentifiedMode:
+    """One identified mode: wn (rad/s), zeta (-), their spread over model orders, and its share of the response."""
+
+    wn_rad_s: float
+    zeta: float
+    wn_std: float
+    zeta_std: float
+    energy: float
+    orders_found: int
+
+    def to_dict(self) -> dict:
+        return {"wn_rad_s": self.wn_rad_s, "zeta": self.zeta, "wn_std": self.wn_std, "zeta_std": self.zeta_std,
+                "energy": self.energy}
+
+
+@dataclass
+class Identification:
+    """The identified modes and how they were fitted."""
+
+    modes: list
+    fit: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"modes": [m.to_dict() for m in self.modes], "fit": self.fit}
+
+
+def _poles_and_energy(sysd, dt: float, steps: int):
+    """Continuous poles of the realized model with each pole's share of its impulse response energy."""
+    a, b, c = np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C)
+    z, v = np.linalg.eig(a)
+    w = np.linalg.solve(v, b)                     # modal input gains
+    cv = c @ v                                    # modal output gains
+    k = np.arange(steps)
+    energy = np.empty(z.size)
+    for i in range(z.size):
+        resp = np.outer(cv[:, i] * w[i, 0], z[i] ** k)      # outputs x time
+        energy[i] = float(np.sum(np.abs(resp) ** 2))
+    s = np.log(z.astype(complex)) / dt
+    return s, energy
+
+
+def _basis(u: np.ndarray, poles: np.ndarray, dt: float) -> np.ndarray:
+    """Responses of first-order discrete modes to the (zero-order-held) input: for each complex pole two real
+    columns (real and imaginary part), for a real pole one, then the input itself (the direct term)."""
+    import scipy.signal
+
+    cols = []
+    for p in poles:
+        z = np.exp(p * dt)
+        x = scipy.signal.lfilter([0.0, 1.0], [1.0, -z], u.astype(complex))
+        if abs(p.imag) > 0:
+            cols += [x.real, x.imag]
+        else:
+            cols.append(x.real)
+    cols.append(u)
+    return np.column_stack(cols)
+
+
+def _poles_of(theta: np.ndarray, kinds: list[str]) -> np.ndarray:
+    out, k = [], 0
+    for kind in kinds:
+        if kind == "pair":
+            wn, zeta = theta[k], theta[k + 1]
+            out.append(complex(-zeta * wn, wn * math.sqrt(max(1.0 - zeta * zeta, 0.0))))
+            k += 2
+        else:
+            out.append(complex(-theta[k], 0.0))
+            k += 1
+    return np.array(out)
+
+
+def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
+    """Prediction-error refinement of the poles (a separable least-squares output-error fit, the residues solved
+    linearly for given poles): the refined poles, the standard errors of each pair's (wn, zeta) from the fit's
+    Jacobian, each pole's share of the impulse response energy, and the fit's normalized residual."""
+    import scipy.optimize
+
+    scale = np.sqrt(np.mean(y ** 2, axis=0))
+    scale[scale == 0] = 1.0
+    ys = y / scale
+    kinds: list[str] = []
+    start: list[float] = []
+    for p in poles:
+        if p.imag > 0:
+            wn = abs(p)
+            kinds.append("pair")
+            start += [wn, -p.real / wn]
+        elif p.imag == 0:
+            kinds.append("real")
+            start.append(-p.real)
+    theta0 = np.array(start)
+
+    def residual(theta):
+        phi = _basis(u, _poles_of(theta, kinds), dt)
+        coef, *_ = np.linalg.lstsq(phi, ys, rcond=None)
+        return (ys - phi @ coef).reshape(-1)
+
+    lo = np.array([1e-6 if k == "pair" else 1e-6 for k in kinds for _ in range(2 if k == "pair" else 1)])
+    hi = np.array([v for k in kinds for v in ((math.pi / dt, 0.999) if k == "pair" else (10 * math.pi / dt,))])
+    theta0 = np.clip(theta0, lo * 1.0001, hi * 0.9999)
+    fit = scipy.optimize.least_squares(residual, theta0, bounds=(lo, hi), x_scale="jac", max_nfev=200)
+    r = fit.fun
+    dof = max(r.size - theta0.size, 1)
+    sigma2 = float(r @ r) / dof
+    try:
+        cov = sigma2 * np.linalg.pinv(fit.jac.T @ fit.jac)
+        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        std = np.full(theta0.size, np.nan)
+    refined = _poles_of(fit.x, kinds)
+    phi = _basis(u, refined, dt)
+    coef, *_ = np.linalg.lstsq(phi, ys, rcond=None)
+    k = np.arange(u.size)
+    energy, col, errors, j = [], 0, [], 0
+    for kind, p in zip(kinds, refined):
+        z = np.exp(p * dt)
+        if kind == "pair":
+            c = coef[col] - 1j * coef[col + 1]        # Re(c x) = a Re x - b Im x ... as columns (Re x, Im x)
+            energy.append(float(np.sum(np.abs(np.outer(z ** k, c).real) ** 2)))
+            errors.append((float(std[j]), float(std[j + 1])))
+            col += 2
+            j += 2
+        else:
+            energy.append(float(np.sum(np.outer(z ** k, coef[col]).real ** 2)))
+            errors.append((float(std[j]), 0.0))
+            col += 1
+            j += 1
+    return refined, errors, np.array(energy), float(math.sqrt(sigma2))
+
+
+def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None = None,
+                   orders: tuple[int, ...] | None = None, max_zeta: float = MAX_ZETA) -> Identification:
+    """The lightly damped modes of the response of ``trace.y`` to ``trace.u`` (see the module docstring).
+
+    Parameters
+    ----------
+    trace : Trace
+    max_frequency_rad_s : float
+        Highest frequency of interest (rad/s); below the trace's Nyquist frequency.
+    memory_s : float, optional
+        Length of impulse response fitted (s); default a third of the record, at most 20 s.
+    orders : tuple of int, optional
+        Model orders realized (even); default 8 to 24 by 2.
+    """
+    import control
+    import scipy.signal
+
+    nyquist = math.pi / trace.dt
+    if not (math.isfinite(max_frequency_rad_s) and 0 < max_frequency_rad_s < nyquist):
+        raise DesignError([Problem("max_frequency_rad_s", max_frequency_rad_s,
+                                   f"a frequency > 0 and below the trace's Nyquist frequency {nyquist:.6g} rad/s "
+                                   f"(sampled every {trace.dt:.6g} s)", argument=True)])
+    q = max(1, int(nyquist / (1.25 * max_frequency_rad_s)))    # Nyquist of the decimated record >= 1.25 x
+    u = trace.u - trace.u[0]
+    y = trace.y - trace.y[0]
+    if q > 1:
+        # decimate in stages of at most 10 (scipy's advice for its FIR design)
+        factors, left = [], q
+        for f in range(10, 1, -1):
+            while left % f == 0 and left > 1:
+                factors.append(f)
+                left //= f
+        if left > 1:
+            factors.append(left)
+        for f in factors:
+            u = scipy.signal.decimate(u, f, ftype="fir", zero_phase=True)
+            y = scipy.signal.decimate(y, f, ftype="fir", zero_phase=True, axis=0)
+    dt = trace.dt * q
+    n = u.size
+    duration = n * dt
+    memory = min(duration / 3.0, 20.0) if memory_s is None else float(memory_s)
+    m = int(round(memory / dt))
+    orders = tuple(orders) if orders is not None else tuple(range(8, 26, 2))
+    need = 2 * max(orders) + 2
+    if m < need or n < 3 * m:
+        raise DesignError([Problem("trace", f"{trace.duration_s:.4g} s sampled every {trace.dt:.4g} s",
+                                   f"a record long enough for {need} impulse-response samples at "
+                                   f"{dt:.4g} s and three times as many samples ({3 * need * dt:.3g} s or more); "
+                                   f"the lowest mode needs several of its periods", argument=True)])
+    h = np.asarray(control.markov(y.T, u.reshape(1, -1), m))        # outputs x inputs x time
+    h = h.reshape(y.shape[1], 1, m) if h.ndim != 3 else h
+    rows = m // 2
+    found = []
+    for r in orders:
+        sysd, sv = control.eigensys_realization(h, r, m=rows, n=m - rows - 1, dt=dt)
+        s, energy = _poles_and_energy(sysd, dt, m)
+        total = float(energy.sum()) or 1.0
+        wn = np.abs(s)
+        zeta = -s.real / np.where(wn > 0, wn, 1.0)
+        keep = (s.imag > 0) & (zeta < max_zeta) & (zeta > 0) & (wn < 0.95 * math.pi / dt)
+        # a complex pair's energy: twice the upper pole's
+        found.append([(float(wn[i]), float(zeta[i]), float(2 * energy[i] / total)) for i in np.flatnonzero(keep)])
+    stable: list[tuple[float, float, float, float, float, int]] = []
+    # The prediction-error refinement starts from the highest order's stable poles.
+    sysd, _ = control.eigensys_realization(h, orders[-1], m=rows, n=m - rows - 1, dt=dt)
+    s_ref, e_ref = _poles_and_energy(sysd, dt, m)
+    # A high order splits a mode into near-duplicate pairs (the fit is then ill-conditioned): keep the pair
+    # carrying the most energy of any within DUPLICATE_SPREAD of each other in wn.
+    kept: list[complex] = []
+    for i in np.argsort(-e_ref):
+        p = complex(s_ref[i])
+        if not (p.real < 0 and p.imag >= 0 and abs(p) < 0.95 * math.pi / dt):
+            continue
+        if p.imag > 0 and any(q.imag > 0 and abs(abs(q) - abs(p)) < _DUPLICATE_SPREAD * abs(p) for q in kept):
+            continue
+        kept.append(p)
+    start = np.array(kept)
+    refined, errors, energy, rms = _refine(u, y, dt, start)
+    # The modes are the refined model's lightly damped pairs below the Nyquist frequency whose frequency the
+    # fit determines (standard error under 5 % of wn) and that carry at least MIN_SHARE of its vibration;
+    # how many of the ERA orders found the pair again is reported beside each.
+    pair_energy = {i: 2 * energy[i] for i, p in enumerate(refined) if p.imag > 0}
+    vib = sum(e for i, e in pair_energy.items()
+              if -refined[i].real / abs(refined[i]) < max_zeta) or 1.0
+    for i, e in pair_energy.items():
+        p = refined[i]
+        wn0, z0 = float(abs(p)), float(-p.real / abs(p))
+        if not (0 < z0 < max_zeta and wn0 < 0.95 * math.pi / dt and e / vib >= MIN_SHARE
+                and errors[i][0] < 0.05 * wn0):
+            continue
+        hits = sum(1 for poles in found
+                   if any(abs(q[0] - wn0) <= _MATCH_WN * wn0 and abs(q[1] - z0) <= _MATCH_ZETA * z0 for q in poles))
+        stable.append((wn0, z0, errors[i][0], errors[i][1], float(e), hits))
+    explained = sum(md[4] for md in stable)
+    total_energy = float(sum(2 * e if p.imag > 0 else e for p, e in zip(refined, energy))) or 1.0
+    modes = sorted((IdentifiedMode(w, z, ws, zs, e / explained if explained > 0 else 0.0, k)
+                    for w, z, ws, zs, e, k in stable), key=lambda md: md.wn_rad_s)
+    fit = {"method": "least-squares Markov parameters (control.markov) + ERA (control.eigensys_realization)",
+           "sample_period_s": dt, "decimation": q, "memory_s": m * dt, "markov_parameters": m,
+           "orders": list(orders), "outputs": list(trace.output_names), "input": trace.input_name,
+           "record_s": trace.duration_s, "max_frequency_rad_s": float(max_frequency_rad_s),
+           "trace_sha256": trace.sha256,
+           "modes_share_of_response": float(explained / total_energy),
+           "refinement": "separable least-squares output-error fit of the poles (scipy.optimize.least_squares)",
+           "residual_rms": rms, "poles_refined": int(refined.size)}
+    return Identification(modes, fit)
