@@ -43,7 +43,8 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "measure", "verify", "VerifyResult", "simulate", "study", "identify", "design_report", "NUMERIC_TARGETS",
+    "measure", "verify", "VerifyResult", "simulate", "study", "identify", "write_identified_modes", "design_report",
+    "NUMERIC_TARGETS",
 ]
 
 
@@ -658,6 +659,64 @@ def identify(design: Design, trace, *, time: str | None = None, input: str | Non
     if problems or max_frequency_rad_s is None:
         raise DesignError(problems)
     return identify_modes(tr, max_frequency_rad_s=float(max_frequency_rad_s), memory_s=float(memory_s))
+
+
+def write_identified_modes(path, identification, *, min_energy: float = 0.0) -> Path:
+    """Put the modes of ``identification`` (:func:`identify`) carrying at least ``min_energy`` of the vibration
+    into the design file at ``path`` as ``mode_source = "identified"`` with the trace's SHA-256; every other
+    line of the file stays as it was. The new text is validated as a design before it replaces the file
+    (atomically, its permissions kept). Returns the path."""
+    import stat
+    import tempfile
+
+    from codegen.design import load_design_text
+    from codegen.design.identified import with_identified_modes
+    from codegen.errors import VerdictError
+    from codegen.fileio import read_at_most
+    from codegen.fsfaults import fs_problem
+
+    if isinstance(path, str) and path.startswith("builtin:") or path is None:
+        raise DesignError([Problem("design", path if path is not None else "builtin:pendulum",
+                                   "a design file path to write the modes into (a built-in design is not "
+                                   "written: copy it first with codegen new)", argument=True)])
+    p = _path(path, "design")
+    modes = [m for m in identification.modes if m.energy >= min_energy]
+    if not modes:
+        raise VerdictError("modes: got none identified, expected at least one mode to write into the design")
+    sha = identification.fit.get("trace_sha256") or ""
+    if len(sha) != 64:
+        raise DesignError([Problem("trace", "arrays", "a trace read from a file (its SHA-256 is the modes' "
+                                                      "provenance)", argument=True)])
+    try:
+        st = os.stat(p)
+        if not stat.S_ISREG(st.st_mode):
+            raise DesignError([fs_problem(p, "not a regular file", "a design file (given as design)")])
+        fd = os.open(p, os.O_RDONLY)
+        try:
+            data = read_at_most(fd, 1 << 20)
+        finally:
+            os.close(fd)
+        if data is None:
+            raise DesignError([fs_problem(p, "a file over 1 MiB", "a design file (given as design)")])
+        new = with_identified_modes(data.decode("utf-8"), modes, sha, path="design").encode()
+        load_design_text(new, str(p))          # the new file must be a valid design, or nothing is written
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(new)
+                f.flush()
+                os.fsync(f.fileno())
+            os.chmod(tmp, stat.S_IMODE(st.st_mode))
+            os.replace(tmp, p)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    except OSError as exc:
+        raise DesignError([fs_problem(p, exc, "a design file codegen can read and replace (given as design)")]) \
+            from None
+    except UnicodeDecodeError:
+        raise DesignError([Problem("design", str(p), "a UTF-8 design file", argument=True)]) from None
+    return p
 
 
 def design_report(design: Design, *, loop_shape: str = "file", plot_dir=None) -> dict:

@@ -7,6 +7,9 @@ import argparse
 HELP = ("identify the lightly damped modes (wn, zeta, their spread, their share of the vibration) from a recorded "
         "trace of the excitation and measured outputs (CSV)")
 
+WRITE_MIN_ENERGY = 0.05
+"""Modes carrying less of the vibration than this (-) are reported, not written into the design."""
+
 OPTION_FIELDS = {"trace": "--trace", "time": "--time", "input": "--input", "outputs": "--output",
                  "max_frequency_rad_s": "--max-frequency", "memory_s": "--memory"}
 
@@ -24,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="highest frequency of interest in rad/s (default: twice the design's highest shaper mode)")
     p.add_argument("--memory", type=float, default=None, metavar="S",
                    help="impulse response fitted, in s (default: four decay times of the design's slowest mode)")
+    p.add_argument("--write", action="store_true",
+                   help="put the modes carrying at least 5 %% of the vibration into the design file (--design) as "
+                        "mode_source = \"identified\" with the trace's SHA-256; the rest of the file is kept")
     p.add_argument("--json", action="store_true", help='print {"modes": [...], "fit": {...}}')
 
 
@@ -33,6 +39,8 @@ def run(args, out) -> int:
     design = api.load_design(args.design)
     result = api.identify(design, args.trace, time=args.time, input=args.input, outputs=args.output,
                           max_frequency_rad_s=args.max_frequency, memory_s=args.memory)
+    if args.write:
+        written = api.write_identified_modes(args.design, result, min_energy=WRITE_MIN_ENERGY)
     if args.json:
         out(result.to_dict())
         return 0
@@ -46,4 +54,7 @@ def run(args, out) -> int:
         print(f"  wn {m.wn_rad_s:.4f} rad/s (+-{m.wn_std:.2g}), zeta {m.zeta:.4f} (+-{m.zeta_std:.2g}), "
               f"{100 * m.energy:.1f} % of the vibration")
     print(f"the modes carry {100 * f['modes_share_of_response']:.1f} % of the response")
+    if args.write:
+        n = sum(1 for m in result.modes if m.energy >= WRITE_MIN_ENERGY)
+        print(f"wrote {n} mode{'s' if n != 1 else ''} into {written} (mode_source = \"identified\")")
     return 0

@@ -3,9 +3,10 @@
 Fields (units in the names; defaults in brackets)::
 
     [shaper]
-    mode_source = "computed"        # "computed" | "explicit"                       ["computed"]
+    mode_source = "computed"        # "computed" | "explicit" | "identified"        ["computed"]
     explicit_modes = [{ wn_rad_s = 2.83, zeta = 0.0935 }, ...]
-                                    # rad/s, -: used when mode_source = "explicit"  [none]
+                                    # rad/s, -: used when mode_source = "explicit" or "identified" [none]
+    identified_trace_sha256 = "..." # with "identified": the trace codegen identify --write fitted [none]
     type = "zvd"                    # one type for every mode, or a list, one per mode ["zvd"]
     period_s = 0.001                # s, a whole multiple of sampling.control_period_s [control period]
     grid_method = "exact"           # "nearest" | "linear" | "exact"                 ["exact"]
@@ -83,9 +84,9 @@ class ShaperSpec:
     Attributes
     ----------
     mode_source : str
-        ``"computed"`` or ``"explicit"``.
+        ``"computed"``, ``"explicit"`` or ``"identified"`` (written by ``codegen identify --write``).
     explicit_modes : tuple of ShaperMode
-        Modes from the design file (wn rad/s, zeta -), source ``"explicit"``.
+        Modes from the design file (wn rad/s, zeta -), source ``"explicit"`` or ``"identified"``.
     types : tuple of str
         The ``type`` field: one type for every mode, or one per mode.
     types_is_list : bool
@@ -105,6 +106,9 @@ class ShaperSpec:
         Largest delay-line memory (samples) the chosen structure and layout may need (the
         mirrored layout stores each sample twice).
     robustness : RobustnessSpec
+    identified_trace_sha256 : str
+        With ``mode_source = "identified"``: the SHA-256 of the trace ``codegen identify`` fitted the
+        modes to ("" otherwise).
     """
 
     period_s: float
@@ -119,6 +123,7 @@ class ShaperSpec:
     layout: str = "compact"
     max_buffer_samples: int = 4096
     robustness: RobustnessSpec = field(default_factory=RobustnessSpec)
+    identified_trace_sha256: str = ""
 
     @property
     def control_period_s(self) -> float:
@@ -174,7 +179,7 @@ def _parse_robustness(r: Reader | None) -> RobustnessSpec | None:
     return RobustnessSpec(tol, samples, cands)
 
 
-def _parse_modes(r: Reader) -> tuple[ShaperMode, ...] | None:
+def _parse_modes(r: Reader, source: str = "explicit") -> tuple[ShaperMode, ...] | None:
     tables = r.table_list("explicit_modes", default=None, min_len=1)
     if tables is None:
         return None
@@ -182,7 +187,7 @@ def _parse_modes(r: Reader) -> tuple[ShaperMode, ...] | None:
     for t in tables:
         wn = t.number("wn_rad_s", unit="rad/s", gt=0)
         zeta = t.number("zeta", unit="-, damping ratio of an underdamped mode", ge=0, lt=1)
-        modes.append(None if wn is None or zeta is None else ShaperMode(wn, zeta, "explicit"))
+        modes.append(None if wn is None or zeta is None else ShaperMode(wn, zeta, source))
     if len(tables) > MAX_EXPLICIT_MODES:
         r.problem("explicit_modes", f"{len(tables)} modes", f"a list of 1 to {MAX_EXPLICIT_MODES} modes")
         return None
@@ -207,13 +212,20 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
     """
     source = r.string("mode_source", default="computed", choices=MODE_SOURCES)
     has_modes = r.has("explicit_modes")
-    modes = _parse_modes(r) if has_modes else ()
-    if source == "explicit" and not has_modes:
+    listed = source in ("explicit", "identified")
+    modes = _parse_modes(r, "identified" if source == "identified" else "explicit") if has_modes else ()
+    if listed and not has_modes:
         r.problem("explicit_modes", Problem.MISSING,
-                  "a list of at least 1 table {wn_rad_s, zeta} when mode_source = 'explicit'")
+                  f"a list of at least 1 table {{wn_rad_s, zeta}} when mode_source = '{source}'")
         modes = None
+    trace = r.string("identified_trace_sha256", default="", pattern=r"^([0-9a-f]{64})?$",
+                     what="the SHA-256 of the trace the modes were identified from (64 lowercase hex digits)")
+    if trace and source != "identified":
+        r.problem("identified_trace_sha256", trace, "no value unless mode_source = 'identified' (it names the "
+                                                    "trace the identified modes came from)")
+        trace = None
     types, types_is_list = _type_list(r, "type", "zvd", allow_single=True)
-    if types is not None and source == "explicit" and modes and types_is_list and len(types) != len(modes):
+    if types is not None and listed and modes and types_is_list and len(types) != len(modes):
         r.problem("type", list(types), f"one type, or a list of {len(modes)} types (one per explicit mode)")
         types = None
 
@@ -235,10 +247,11 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
     max_buffer = r.integer("max_buffer_samples", unit="samples", default=4096, ge=1, le=1 << 24)
     options = _parse_options(r.section("options", required=False))
     robustness = _parse_robustness(r.section("robustness", required=False))
-    if (source is None or modes is None or types is None or period is None or decimation is None or method is None
+    if (source is None or modes is None or trace is None or types is None or period is None or decimation is None
+            or method is None
             or structure is None or layout is None or max_buffer is None or options is None or robustness is None):
         return None
     return ShaperSpec(period_s=period, decimation=decimation, mode_source=source, explicit_modes=modes,
                       types=types, types_is_list=bool(types_is_list), options=options, grid_method=method,
                       structure=structure, layout=layout, max_buffer_samples=max_buffer,
-                      robustness=robustness)
+                      robustness=robustness, identified_trace_sha256=trace)

@@ -20,7 +20,7 @@ from codegen.models.linear import linear_model
 
 __all__ = ["ShaperMode", "MODE_SOURCES", "computed_modes", "kind_modes", "design_modes", "pendulum_loop"]
 
-MODE_SOURCES = ("computed", "explicit")
+MODE_SOURCES = ("computed", "explicit", "identified")
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def design_modes(design, spec) -> list[ShaperMode]:
         ``shaper.mode_source`` is ``"computed"`` but the design has no plant or
         no controller, the closed loop is unstable, or it has no underdamped mode.
     """
-    if spec.mode_source == "explicit":
+    if spec.mode_source in ("explicit", "identified"):      # typed in the file, or written by codegen identify
         return list(spec.explicit_modes)
     model = getattr(design, "plant_model", None)
     if (design.plant is None and model is None) or design.controller is None:

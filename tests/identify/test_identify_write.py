@@ -1,0 +1,77 @@
+"""``codegen identify --write``: the identified modes go into the design file, every other line stays."""
+
+from __future__ import annotations
+
+import hashlib
+from importlib import resources
+
+import pytest
+
+from codegen import api
+from codegen.cli import main
+from codegen.design import load_design
+from experiments import record
+
+
+@pytest.fixture(scope="module")
+def trace_csv(tmp_path_factory):
+    d = load_design()
+    tr = record(d, "step", outputs=("accelerometer",), seed=4, daq_period_s=0.002)
+    path = tmp_path_factory.mktemp("trace") / "run.csv"
+    rows = ["# a recorded step", "time [s],reference [m],accelerometer [m/s^2]"]
+    rows += [f"{float(t)!r},{float(u)!r},{float(y[0])!r}" for t, u, y in zip(tr.t, tr.u, tr.y)]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_write_puts_the_modes_into_the_shaper_table_and_keeps_every_other_line(tmp_path, trace_csv, capsys):
+    original = (resources.files("codegen.design") / "builtin" / "pendulum.toml").read_text()
+    design = tmp_path / "crane.toml"
+    design.write_text(original)
+    design.chmod(0o640)
+    assert main(["identify", "--design", str(design), "--trace", str(trace_csv), "--write"]) == 0
+    assert "wrote 3 modes into" in capsys.readouterr().out
+    new = design.read_text()
+    assert oct(design.stat().st_mode & 0o777) == "0o640"
+    gone = {ln for ln in original.splitlines() if ln not in new.splitlines()}
+    # Only the three keys' lines changed: mode_source and the explicit_modes array (its five lines).
+    assert len(gone) == 6 and all(("mode_source" in ln or "explicit_modes" in ln or "wn_rad_s" in ln or ln == "]")
+                                  for ln in gone), gone
+    d = load_design(str(design))
+    assert d.shaper.mode_source == "identified"
+    assert d.shaper.identified_trace_sha256 == hashlib.sha256(trace_csv.read_bytes()).hexdigest()
+    r = api.identify(load_design(), str(trace_csv))
+    want = [(m.wn_rad_s, m.zeta) for m in r.modes if m.energy >= 0.05]
+    assert [(m.wn, m.zeta) for m in d.shaper.explicit_modes] == want
+    assert {m.source for m in api.design_shaper(d).modes} == {"identified"}
+    # Writing again replaces the identified modes (one set of the keys, never two).
+    assert main(["identify", "--design", str(design), "--trace", str(trace_csv), "--write"]) == 0
+    assert design.read_text() == new
+
+
+@pytest.mark.parametrize("where,start", [
+    ("builtin", "--design: got 'builtin:pendulum', expected a design file path"),
+    ("no_shaper", "design.shaper: missing, expected a [shaper] table"),
+])
+def test_write_refusals_are_one_line_and_change_nothing(where, start, tmp_path, trace_csv, capsys):
+    if where == "builtin":
+        args = ["--design", "builtin:pendulum"]
+        before = None
+    else:
+        text = (resources.files("codegen.design") / "builtin" / "pendulum.toml").read_text()
+        kept, inside = [], False
+        for ln in text.splitlines(keepends=True):
+            if ln.startswith("["):
+                inside = ln.startswith("[shaper")
+            if not inside:
+                kept.append(ln)
+        path = tmp_path / "noshaper.toml"
+        path.write_text("".join(kept))
+        assert load_design(str(path)).shaper is None
+        before = path.read_bytes()
+        args = ["--design", str(path)]
+    assert main(["identify", *args, "--trace", str(trace_csv), "--write", "--max-frequency", "40"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("codegen identify: " + start), line
+    if before is not None:
+        assert path.read_bytes() == before
