@@ -639,7 +639,9 @@ def identify(design: Design, trace, *, time: str | None = None, input: str | Non
     design = _design(design)
     tr = trace if isinstance(trace, Trace) else read_trace(_path(trace, "trace"), time=time, input=input,
                                                            outputs=outputs)
-    modes = design_shaper(design).modes if design.shaper is not None else ()
+    # The design's modes only give defaults: a design without computable modes can still be identified.
+    needs_default = max_frequency_rad_s is None or memory_s is None
+    modes = design_shaper(design).modes if design.shaper is not None and needs_default else ()
     problems = []
     if max_frequency_rad_s is None:
         if not modes:
@@ -679,7 +681,7 @@ def write_identified_modes(path, identification, *, min_energy: float = 0.0) -> 
         raise DesignError([Problem("design", path if path is not None else "builtin:pendulum",
                                    "a design file path to write the modes into (a built-in design is not "
                                    "written: copy it first with codegen new)", argument=True)])
-    p = _path(path, "design")
+    p = _path(path, "design").resolve()         # a link is followed: the file it names is the one rewritten
     modes = [m for m in identification.modes if m.energy >= min_energy]
     if not modes:
         raise VerdictError("modes: got none identified, expected at least one mode to write into the design")

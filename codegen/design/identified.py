@@ -3,8 +3,9 @@
 ``codegen identify --write`` puts the modes it fitted into the file the user named: ``mode_source =
 "identified"``, ``explicit_modes`` and the trace's SHA-256 (``identified_trace_sha256``) replace those
 keys of the ``[shaper]`` table (wherever they stand in it, a multi-line array included) and are written
-right under its header; every other line, comment and blank of the file is left as it was. The new text
-must read back as a valid design before it is written.
+right under its header; every other line, comment and blank of the file is left as it was (the replaced
+lines go with their comments, a multi-line ``explicit_modes`` array's included). The new text must read
+back as a valid design before it is written.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ __all__ = ["with_identified_modes", "KEYS"]
 KEYS = ("mode_source", "explicit_modes", "identified_trace_sha256")
 _HEADER = re.compile(r"^\s*\[\s*shaper\s*\]\s*(#.*)?$")
 _ANY_HEADER = re.compile(r"^\s*\[")
-_KEY = re.compile(r"^\s*(?P<key>[A-Za-z0-9_-]+|\"[^\"]*\")\s*=")
+_KEY = re.compile(r"^\s*(?P<key>[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')\s*=")
 
 
 def _depth_change(line: str) -> int:
@@ -50,7 +51,8 @@ def with_identified_modes(text: str, modes, trace_sha256: str, *, path: str = "d
 
     Raises DesignError (one problem at ``path``) when the file has no ``[shaper]`` table header to write into.
     """
-    lines = text.splitlines(keepends=True)
+    # Lines end at "\n" only: str.splitlines also breaks at U+2028 and NEL, which a TOML comment may hold.
+    lines = re.findall(r"[^\n]*\n|[^\n]+", text)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -70,7 +72,7 @@ def with_identified_modes(text: str, modes, trace_sha256: str, *, path: str = "d
     kept, i = [], start + 1
     while i < end:
         m = _KEY.match(lines[i])
-        if m and m["key"].strip('"') in KEYS:
+        if m and m["key"].strip("\"'") in KEYS:
             depth = _depth_change(lines[i])
             i += 1
             while depth > 0 and i < end:        # a multi-line array of the dropped key
@@ -85,4 +87,13 @@ def with_identified_modes(text: str, modes, trace_sha256: str, *, path: str = "d
              f"explicit_modes = [{entries}]{newline}",
              f'identified_trace_sha256 = "{trace_sha256}"{newline}']
     head = lines[start] if lines[start].endswith(("\n", "\r\n")) else lines[start] + newline
-    return "".join(lines[:start] + [head] + block + kept + lines[end:])
+    out = "".join(lines[:start] + [head] + block + kept + lines[end:])
+    try:
+        tomllib.loads(out)
+    except tomllib.TOMLDecodeError:
+        # the keys were written in a form this line editor does not rewrite ([[shaper.explicit_modes]] tables,
+        # quoted or dotted keys): refuse rather than guess
+        raise DesignError([Problem(f"{path}.shaper", "keys in another form", "a [shaper] table whose mode_source, "
+                                   "explicit_modes and identified_trace_sha256 (if any) are plain keys of it, "
+                                   "explicit_modes an inline array (not [[shaper.explicit_modes]] tables)")]) from None
+    return out

@@ -19,14 +19,20 @@ algorithm on observer-free Markov parameters):
    scaled by their RMS. The standard errors of each pair's ``wn`` and ``zeta`` come from the fit's
    Jacobian and residual (``sigma^2 (J^T J)^-1``: valid for white measurement noise, an
    underestimate where the residual is coloured);
-5. a mode is a refined pair that is lightly damped (``zeta < max_zeta``), below the decimated
-   Nyquist frequency, determined by the fit (standard error of ``wn`` under 5 %), and carries at
-   least :data:`MIN_SHARE` of the vibration. Its ``energy`` is its share of the vibration: its
-   modal contribution to the fitted impulse response, squared and summed over outputs and time,
-   over the same sum for every lightly damped pair (``fit.modes_share_of_response``: what the
-   identified modes carry of the whole response, rigid-body and well-damped poles included).
-   ``orders_found`` counts the ERA orders that found the pair again (within 2 % in wn, 30 % in
-   zeta): a stabilization check beside the fit.
+5. a mode is a refined pair that is lightly damped (``ZETA_FLOOR < zeta < max_zeta``), at most
+   ``max_frequency_rad_s`` (and 0.95 of the decimated Nyquist frequency), determined by the fit
+   (standard error of ``wn`` under 5 %), significant (dropping it grows the residual sum of
+   squares by :data:`MIN_EXPLAINED` of itself or more), and carries at least :data:`MIN_SHARE` of
+   the vibration; nothing is reported when the fit leaves more than :data:`MAX_RESIDUAL` of the
+   scaled outputs unexplained (noise the excitation does not drive). Its ``energy`` is its share
+   of the vibration: its modal contribution to the fitted impulse response, squared and summed
+   over outputs and time, over the same sum for every lightly damped pair of the fit (the reported
+   modes' shares add up to 1 or less); ``fit.modes_share_of_response`` is what the reported modes
+   carry of the whole response, rigid-body and well-damped poles included. ``orders_found`` counts
+   the ERA orders that found the pair again (within 2 % in wn, 30 % in zeta): a stabilization
+   check reported beside the fit. Before the refinement, pairs within 15 % in wn of a pair carrying
+   more energy are merged into it (a high ERA order splits a mode into near-duplicates, which makes
+   the fit ill-conditioned).
 
 Assumptions: the excitation is measured, the record starts at rest, the system is linear
 about its operating point and time-invariant over the record, and the noise is independent of
@@ -50,6 +56,16 @@ MAX_ZETA = 0.6
 """Poles more damped than this are not reported as vibration modes (-)."""
 MIN_SHARE = 0.01
 """A lightly damped pole carrying less of the vibration than this (-) is not reported."""
+MAX_RESIDUAL = 0.7
+"""A fit leaving more than this RMS of the (RMS-scaled) outputs unexplained (-) reports no mode: it explains
+less than half of their variance (pure noise leaves 1)."""
+MIN_EXPLAINED = 0.05
+"""A pair whose removal from the fitted model grows its residual sum of squares by less than this fraction (-)
+explains nothing the rest does not, and is not a mode (spare poles fitted to noise on a static gain)."""
+ZETA_FLOOR = 1e-4
+"""Pairs refined onto the zeta bound of the fit (-) are not modes: their standard error means nothing there."""
+MAX_MARKOV = 2000
+"""Most impulse-response samples fitted (a bound on the least-squares problem's size)."""
 _MATCH_WN = 0.02
 _MATCH_ZETA = 0.30
 _DUPLICATE_SPREAD = 0.15
@@ -68,7 +84,7 @@ class IdentifiedMode:
 
     def to_dict(self) -> dict:
         return {"wn_rad_s": self.wn_rad_s, "zeta": self.zeta, "wn_std": self.wn_std, "zeta_std": self.zeta_std,
-                "energy": self.energy}
+                "energy": self.energy, "orders_found": self.orders_found}
 
 
 @dataclass
@@ -130,7 +146,8 @@ def _poles_of(theta: np.ndarray, kinds: list[str]) -> np.ndarray:
 def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
     """Prediction-error refinement of the poles (a separable least-squares output-error fit, the residues solved
     linearly for given poles): the refined poles, the standard errors of each pair's (wn, zeta) from the fit's
-    Jacobian, each pole's share of the impulse response energy, and the fit's normalized residual."""
+    Jacobian, each pole's impulse response energy, the fit's normalized residual, and how much the residual
+    sum of squares grows, relative to itself, without each pole."""
     import scipy.optimize
 
     scale = np.sqrt(np.mean(y ** 2, axis=0))
@@ -158,7 +175,8 @@ def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
     theta0 = np.clip(theta0, lo * 1.0001, hi * 0.9999)
     fit = scipy.optimize.least_squares(residual, theta0, bounds=(lo, hi), x_scale="jac", max_nfev=200)
     r = fit.fun
-    dof = max(r.size - theta0.size, 1)
+    linear = (sum(2 if k == "pair" else 1 for k in kinds) + 1) * ys.shape[1]     # the residues and direct terms
+    dof = max(r.size - theta0.size - linear, 1)
     sigma2 = float(r @ r) / dof
     try:
         cov = sigma2 * np.linalg.pinv(fit.jac.T @ fit.jac)
@@ -168,6 +186,17 @@ def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
     refined = _poles_of(fit.x, kinds)
     phi = _basis(u, refined, dt)
     coef, *_ = np.linalg.lstsq(phi, ys, rcond=None)
+    rss = float(np.sum((ys - phi @ coef) ** 2))
+    total_ss = float(np.sum(ys ** 2)) or 1.0
+    # Each pole's significance: how much the residual grows (relative to itself) when its columns are dropped.
+    explained = []
+    col = 0
+    for kind in kinds:
+        width = 2 if kind == "pair" else 1
+        rest = np.delete(phi, np.s_[col:col + width], axis=1)
+        c2, *_ = np.linalg.lstsq(rest, ys, rcond=None)
+        explained.append((float(np.sum((ys - rest @ c2) ** 2)) - rss) / max(rss, 1e-300 * total_ss))
+        col += width
     k = np.arange(u.size)
     energy, col, errors, j = [], 0, [], 0
     for kind, p in zip(kinds, refined):
@@ -183,7 +212,7 @@ def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
             errors.append((float(std[j]), 0.0))
             col += 1
             j += 1
-    return refined, errors, np.array(energy), float(math.sqrt(sigma2))
+    return refined, errors, np.array(energy), float(math.sqrt(sigma2)), np.array(explained)
 
 
 def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None = None,
@@ -209,6 +238,31 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
                                    f"a frequency > 0 and below the trace's Nyquist frequency {nyquist:.6g} rad/s "
                                    f"(sampled every {trace.dt:.6g} s)", argument=True)])
     q = max(1, int(nyquist / (1.25 * max_frequency_rad_s)))    # Nyquist of the decimated record >= 1.25 x
+    orders = tuple(orders) if orders is not None else tuple(range(8, 26, 2))
+    need = 2 * max(orders) + 2
+    dt = trace.dt * q
+    n = -(-trace.t.size // q)
+    # Checked before any array is built: the decimated record must hold the impulse response fitted three times,
+    # and the least-squares problem (n x m) must stay small.
+    if n < 3 * need:
+        raise DesignError([Problem("trace", f"{trace.duration_s:.4g} s sampled every {trace.dt:.4g} s",
+                                   f"a record of at least {3 * need * dt:.4g} s ({3 * need} samples once decimated "
+                                   f"to {dt:.4g} s for max_frequency_rad_s = {max_frequency_rad_s:g}), or a higher "
+                                   f"max_frequency_rad_s", argument=True)])
+    memory = min(n * dt / 3.0, 20.0) if memory_s is None else float(memory_s)
+    m = int(round(memory / dt))
+    if m < need:
+        raise DesignError([Problem("memory_s", memory, f"at least {need * dt:.4g} s ({need} samples of the "
+                                                       f"impulse response at {dt:.4g} s)", argument=True)])
+    if m > MAX_MARKOV:
+        raise DesignError([Problem("memory_s", memory, f"at most {MAX_MARKOV * dt:.4g} s ({MAX_MARKOV} samples at "
+                                                       f"{dt:.4g} s; or a lower max_frequency_rad_s)",
+                                   argument=True)])
+    if n < 3 * m:
+        raise DesignError([Problem("trace", f"{trace.duration_s:.4g} s sampled every {trace.dt:.4g} s",
+                                   f"a record at least three times the impulse response fitted ({3 * m * dt:.3g} s "
+                                   f"or more for memory_s = {m * dt:.3g} s); the lowest mode needs several of its "
+                                   f"periods", argument=True)])
     u = trace.u - trace.u[0]
     y = trace.y - trace.y[0]
     if q > 1:
@@ -223,18 +277,7 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
         for f in factors:
             u = scipy.signal.decimate(u, f, ftype="fir", zero_phase=True)
             y = scipy.signal.decimate(y, f, ftype="fir", zero_phase=True, axis=0)
-    dt = trace.dt * q
     n = u.size
-    duration = n * dt
-    memory = min(duration / 3.0, 20.0) if memory_s is None else float(memory_s)
-    m = int(round(memory / dt))
-    orders = tuple(orders) if orders is not None else tuple(range(8, 26, 2))
-    need = 2 * max(orders) + 2
-    if m < need or n < 3 * m:
-        raise DesignError([Problem("trace", f"{trace.duration_s:.4g} s sampled every {trace.dt:.4g} s",
-                                   f"a record long enough for {need} impulse-response samples at "
-                                   f"{dt:.4g} s and three times as many samples ({3 * need * dt:.3g} s or more); "
-                                   f"the lowest mode needs several of its periods", argument=True)])
     h = np.asarray(control.markov(y.T, u.reshape(1, -1), m))        # outputs x inputs x time
     h = h.reshape(y.shape[1], 1, m) if h.ndim != 3 else h
     rows = m // 2
@@ -263,26 +306,29 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
             continue
         kept.append(p)
     start = np.array(kept)
-    refined, errors, energy, rms = _refine(u, y, dt, start)
+    refined, errors, energy, rms, significance = _refine(u, y, dt, start)
     # The modes are the refined model's lightly damped pairs below the Nyquist frequency whose frequency the
     # fit determines (standard error under 5 % of wn) and that carry at least MIN_SHARE of its vibration;
     # how many of the ERA orders found the pair again is reported beside each.
-    pair_energy = {i: 2 * energy[i] for i, p in enumerate(refined) if p.imag > 0}
+    top = min(0.95 * math.pi / dt, float(max_frequency_rad_s))
+    pair_energy = {i: energy[i] for i, p in enumerate(refined) if p.imag > 0}
     vib = sum(e for i, e in pair_energy.items()
               if -refined[i].real / abs(refined[i]) < max_zeta) or 1.0
+    # A model that explains little of the output (pure noise, a static gain) has no modes to report.
+    explains = rms < MAX_RESIDUAL
     for i, e in pair_energy.items():
         p = refined[i]
         wn0, z0 = float(abs(p)), float(-p.real / abs(p))
-        if not (0 < z0 < max_zeta and wn0 < 0.95 * math.pi / dt and e / vib >= MIN_SHARE
-                and errors[i][0] < 0.05 * wn0):
+        if not (explains and ZETA_FLOOR < z0 < max_zeta and wn0 <= top and e / vib >= MIN_SHARE
+                and errors[i][0] < 0.05 * wn0 and significance[i] >= MIN_EXPLAINED):
             continue
         hits = sum(1 for poles in found
                    if any(abs(q[0] - wn0) <= _MATCH_WN * wn0 and abs(q[1] - z0) <= _MATCH_ZETA * z0 for q in poles))
         stable.append((wn0, z0, errors[i][0], errors[i][1], float(e), hits))
     explained = sum(md[4] for md in stable)
-    total_energy = float(sum(2 * e if p.imag > 0 else e for p, e in zip(refined, energy))) or 1.0
-    modes = sorted((IdentifiedMode(w, z, ws, zs, e / explained if explained > 0 else 0.0, k)
-                    for w, z, ws, zs, e, k in stable), key=lambda md: md.wn_rad_s)
+    total_energy = float(sum(energy)) or 1.0
+    modes = sorted((IdentifiedMode(w, z, ws, zs, e / vib, k) for w, z, ws, zs, e, k in stable),
+                   key=lambda md: md.wn_rad_s)
     fit = {"method": "least-squares Markov parameters (control.markov) + ERA (control.eigensys_realization)",
            "sample_period_s": dt, "decimation": q, "memory_s": m * dt, "markov_parameters": m,
            "orders": list(orders), "outputs": list(trace.output_names), "input": trace.input_name,

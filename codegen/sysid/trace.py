@@ -18,7 +18,7 @@ from codegen.errors import DesignError, Problem
 
 __all__ = ["Trace", "read_trace", "trace_from_arrays", "MAX_TRACE_BYTES", "MIN_SAMPLES"]
 
-MAX_TRACE_BYTES = 512 * 1024 * 1024
+MAX_TRACE_BYTES = 64 * 1024 * 1024
 """Largest trace file read (bytes)."""
 MIN_SAMPLES = 64
 _UNIT = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]\s*$")
@@ -61,15 +61,19 @@ class Trace:
 
 
 def trace_from_arrays(t, u, y, *, input_name: str = "u", output_names=None, units=None, sha256: str = "",
-                      path: str = "trace", first_row: int = 1) -> Trace:
+                      path: str = "trace", lines=None) -> Trace:
     """A validated :class:`Trace` from arrays (``y``: (n,) or (n, outputs)); problems are named ``path.COLUMN``
-    and count rows from ``first_row`` (a CSV file's first data row is its row 2)."""
+    and name a sample by its row (1 for the first), or by its file line where ``lines`` gives them."""
     t = np.asarray(t, dtype=float).reshape(-1)
     u = np.asarray(u, dtype=float).reshape(-1)
     y = np.asarray(y, dtype=float)
     y = y.reshape(-1, 1) if y.ndim == 1 else y
     names = tuple(output_names) if output_names is not None else tuple(f"y{i}" for i in range(y.shape[1]))
     problems = []
+
+    def where(i: int) -> str:
+        return f"line {lines[i]}" if lines is not None else f"row {i + 1}"
+
     if not (t.size == u.size == y.shape[0]) or len(names) != y.shape[1]:
         raise DesignError([Problem(path, f"{t.size} times, {u.size} inputs, {y.shape} outputs",
                                    "columns of one length", argument=True)])
@@ -78,7 +82,7 @@ def trace_from_arrays(t, u, y, *, input_name: str = "u", output_names=None, unit
     for name, col in (("time", t), (input_name, u), *((n, y[:, i]) for i, n in enumerate(names))):
         bad = np.flatnonzero(~np.isfinite(col))
         if bad.size:
-            problems.append(Problem(f"{path}.{name}", f"{float(col[bad[0]])} in row {bad[0] + first_row}",
+            problems.append(Problem(f"{path}.{name}", f"{float(col[bad[0]])} in {where(int(bad[0]))}",
                                     "finite numbers",
                                     argument=True))
     if problems:
@@ -86,13 +90,13 @@ def trace_from_arrays(t, u, y, *, input_name: str = "u", output_names=None, unit
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0])
-        raise DesignError([Problem(f"{path}.time", f"{float(t[k + 1])!r} after {float(t[k])!r} in row "
-                                   f"{k + first_row + 1}",
+        raise DesignError([Problem(f"{path}.time", f"{float(t[k + 1])!r} after {float(t[k])!r} in "
+                                   f"{where(k + 1)}",
                                    "strictly increasing times (s)", argument=True)])
     dt = float(np.median(steps))
     if np.max(np.abs(steps - dt)) > 0.01 * dt:
         k = int(np.argmax(np.abs(steps - dt)))
-        raise DesignError([Problem(f"{path}.time", f"a step of {steps[k]:.6g} s in row {k + first_row + 1}",
+        raise DesignError([Problem(f"{path}.time", f"a step of {steps[k]:.6g} s in {where(k + 1)}",
                                    f"uniform sampling (every step within 1 % of {dt:.6g} s)", argument=True)])
     if float(np.ptp(u)) == 0.0:
         problems.append(Problem(f"{path}.{input_name}", f"constant {float(u[0])!r}", "an excitation that moves (no "
@@ -138,15 +142,19 @@ def read_trace(path, *, time: str | None = None, input: str | None = None, outpu
         raise DesignError([Problem("trace", str(path), f"a file of at most {MAX_TRACE_BYTES >> 20} MiB",
                                    argument=True)])
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")       # a byte-order mark (spreadsheet exports) is not part of a name
     except UnicodeDecodeError:
         raise DesignError([Problem("trace", str(path), "a UTF-8 text CSV file", argument=True)]) from None
-    rows = [r for r in csv.reader(ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#"))]
+    numbered = [(k + 1, ln) for k, ln in enumerate(text.split("\n"))
+                if ln.strip() and not ln.lstrip().startswith("#")]
+    line_of = [k for k, _ in numbered]          # file line of each kept row (comments and blanks skipped)
+    rows = list(csv.reader(ln.rstrip("\r") for _, ln in numbered))
     if len(rows) < 2:
         raise DesignError([Problem("trace", str(path), "a header row and data rows", argument=True)])
     names, units = _header(rows[0])
-    if len(set(names)) != len(names):
-        raise DesignError([Problem("trace", rows[0], "distinct column names in the header", argument=True)])
+    if len(set(names)) != len(names) or any(not n for n in names):
+        raise DesignError([Problem("trace", rows[0], "distinct, non-empty column names in the header",
+                                   argument=True)])
     problems = []
     t_name: str = time if time is not None else names[0]
     u_name: str = input if input is not None else (names[1] if len(names) > 1 else "")
@@ -159,6 +167,8 @@ def read_trace(path, *, time: str | None = None, input: str | None = None, outpu
     for o in given_outputs or []:
         if o in (t_name, u_name):
             problems.append(Problem("outputs", o, "a column other than the time and input columns", argument=True))
+    if given_outputs and len(set(given_outputs)) != len(given_outputs):
+        problems.append(Problem("outputs", given_outputs, "each output column once", argument=True))
     if problems:
         raise DesignError(problems)
     y_names = given_outputs or [n for n in names if n not in (t_name, u_name)]
@@ -168,13 +178,13 @@ def read_trace(path, *, time: str | None = None, input: str | None = None, outpu
     values = np.empty((len(rows) - 1, len(cols)))
     for r, row in enumerate(rows[1:]):
         if len(row) != len(names):
-            raise DesignError([Problem("trace", f"{len(row)} cells in row {r + 2}", f"{len(names)} cells per row",
-                                       argument=True)])
+            raise DesignError([Problem("trace", f"{len(row)} cells in line {line_of[r + 1]}",
+                                       f"{len(names)} cells per row", argument=True)])
         for j, (n, c) in enumerate(cols.items()):
             try:
                 values[r, j] = float(row[c])
             except ValueError:
-                raise DesignError([Problem(f"trace.{n}", f"{row[c][:40]!r} in row {r + 2}", "a number",
+                raise DesignError([Problem(f"trace.{n}", f"{row[c][:40]!r} in line {line_of[r + 1]}", "a number",
                                            argument=True)]) from None
     return trace_from_arrays(values[:, 0], values[:, 1], values[:, 2:], input_name=u_name, output_names=y_names,
-                             units=units, sha256=hashlib.sha256(data).hexdigest(), first_row=2)
+                             units=units, sha256=hashlib.sha256(data).hexdigest(), lines=line_of[1:])

@@ -45,7 +45,11 @@ def test_the_pendulum_modes_come_back_from_its_closed_loop(pendulum, scenario, s
     d, true = pendulum
     r = api.identify(d, record(d, scenario, outputs=sensors, snr_db=30.0, seed=1))
     _check(r.modes, true)
-    assert sum(m.energy for m in r.modes) == pytest.approx(1.0)
+    # Shares of the vibration (every lightly damped pair of the fit): they add up to 1 or less, and the model's
+    # three modes carry most of it (the rest: well-determined pairs of the prefilter, the controller, noise).
+    assert sum(m.energy for m in r.modes) <= 1.0 + 1e-12 and all(m.energy > 0 for m in r.modes)
+    matched = {min(r.modes, key=lambda m: abs(m.wn_rad_s - wn)) for wn, _ in true}
+    assert sum(m.energy for m in matched) > 0.5
 
 
 @pytest.mark.parametrize("scenario", ["step", "operator"])
@@ -116,7 +120,7 @@ def test_json_shape(tmp_path, pendulum, capsys):
     assert main(["identify", "--trace", str(path), "--output", "accelerometer", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"modes", "fit"} and len(out["modes"]) >= 3
-    assert set(out["modes"][0]) == {"wn_rad_s", "zeta", "wn_std", "zeta_std", "energy"}
+    assert set(out["modes"][0]) == {"wn_rad_s", "zeta", "wn_std", "zeta_std", "energy", "orders_found"}
     import hashlib
 
     assert out["fit"]["trace_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
@@ -139,19 +143,25 @@ def _good_rows(n=6000, dt=0.01):
 
 
 @pytest.mark.parametrize("case,args,start", [
-    ("short", [], "--trace: got '2.99 s sampled every 0.01 s', expected a record long enough"),
+    ("short", [], "--trace: got '2.99 s sampled every 0.01 s', expected a record of at least 18 s"),
     ("flat", [], "trace.u: got 'constant 0.0', expected an excitation that moves"),
-    ("nan", [], "trace.y: got 'nan in row 11', expected finite numbers"),
+    ("nan", [], "trace.y: got 'nan in line 11', expected finite numbers"),
     ("backwards", [], "trace.time: got"),
     ("uneven", [], "trace.time: got 'a step of"),
-    ("text", [], "trace.y: got \"'abc' in row 5\", expected a number"),
+    ("text", [], "trace.y: got \"'abc' in line 5\", expected a number"),
+    ("good", ["--output", "y", "--output", "y"], "--output: got ['y', 'y'], expected each output column once"),
+    ("good", ["--max-frequency", "1e-9"], "--trace: got '59.99 s sampled every 0.01 s', expected a record of at "
+                                          "least"),
+    ("good", ["--memory", "0.5"], "--memory: got 0.5, expected at least"),
     ("good", ["--output", "zz"], "--output: got 'zz', expected a column of the trace (t, u, y)"),
     ("good", ["--input", "t"], "--input: got 't', expected a column other than the time column"),
+    ("bom", ["--time", "t"], None),
     ("good", ["--max-frequency", "1000"], "--max-frequency: got 1000.0, expected a frequency > 0 and below the "
                                           "trace's Nyquist frequency 314.159 rad/s"),
     ("missing", [], "PATH: got ENOENT (No such file or directory), expected a readable CSV trace file"),
 ])
 def test_bad_traces_are_one_line_and_exit_2(case, args, start, tmp_path, capsys):
+    """One line naming the field and the value, exit 2, nothing written."""
     from codegen.cli import main
 
     rows = _good_rows()
@@ -168,7 +178,10 @@ def test_bad_traces_are_one_line_and_exit_2(case, args, start, tmp_path, capsys)
     elif case == "text":
         rows[3] = (rows[3][0], rows[3][1], "abc")
     path = tmp_path / "t.csv"
-    if case != "missing":
+    if case == "bom":               # a spreadsheet's byte-order mark: the first column is still "t"
+        _write(path, "\ufefft,u,y", rows[50:150])
+        start = "--trace: got '0.99 s sampled every 0.01 s', expected a record of at least"
+    elif case != "missing":
         _write(path, "t,u,y", rows)
     before = sorted(p.name for p in tmp_path.iterdir())
     assert main(["identify", "--trace", str(path), "--max-frequency", "20", *args]) == 2
@@ -177,3 +190,16 @@ def test_bad_traces_are_one_line_and_exit_2(case, args, start, tmp_path, capsys)
     start = start.replace("PATH", str(path))
     assert out == "" and len(lines) == 1 and lines[0].startswith("codegen identify: " + start), lines
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("output", ["noise", "gain"])
+def test_an_output_the_excitation_does_not_drive_has_no_modes(output):
+    """White noise unrelated to the excitation, or a static gain of it: no mode is reported (nothing for
+    --write to put into a design)."""
+    rng = np.random.default_rng(7)
+    n, dt = 30_000, 0.002
+    t = np.arange(n) * dt
+    u = np.where(t > 1.0, 1.0, 0.0) + np.where(t > 20.0, -2.0, 0.0)
+    y = rng.normal(0, 1, n) if output == "noise" else 2.0 * u
+    r = identify_modes(trace_from_arrays(t, u, y), max_frequency_rad_s=30.0, memory_s=5.0)
+    assert r.modes == []

@@ -75,3 +75,41 @@ def test_write_refusals_are_one_line_and_change_nothing(where, start, tmp_path, 
     assert line.startswith("codegen identify: " + start), line
     if before is not None:
         assert path.read_bytes() == before
+
+
+def test_write_follows_a_link_and_keeps_unusual_comments(tmp_path, trace_csv):
+    text = (resources.files("codegen.design") / "builtin" / "pendulum.toml").read_text()
+    # A comment holding U+2028 (TOML allows it) right above a key that must survive.
+    text = text.replace('type = "zvd"', '# note:\u2028mode_source = "explicit"\ntype = "zvd"', 1)
+    real = tmp_path / "real.toml"
+    real.write_text(text)
+    link = tmp_path / "link.toml"
+    link.symlink_to(real)
+    assert main(["identify", "--design", str(link), "--trace", str(trace_csv), "--write"]) == 0
+    assert link.is_symlink() and load_design(str(real)).shaper.mode_source == "identified"
+    assert '# note:\u2028mode_source = "explicit"\ntype = "zvd"' in real.read_text()
+
+
+def load_design_text_ok(text: str) -> bool:
+    from codegen.design import load_design_text
+
+    return load_design_text(text.encode(), "odd.toml").shaper is not None
+
+
+def test_write_refuses_keys_it_cannot_rewrite(tmp_path, trace_csv, capsys):
+    text = (resources.files("codegen.design") / "builtin" / "gantry_crane.toml").read_text()
+    assert "[shaper]" in text
+    head, _, tail = text.partition("\n[shaper]")
+    body, sep, rest = tail.partition("\n[")
+    # explicit_modes as an array of tables, a valid TOML form the line editor does not rewrite
+    text = head + "\n[shaper]" + body + "\n[[shaper.explicit_modes]]\nwn_rad_s = 3.0\nzeta = 0.1\n" + sep + rest
+    assert load_design_text_ok(text)
+    path = tmp_path / "odd.toml"
+    path.write_text(text)
+    before = path.read_bytes()
+    assert main(["identify", "--design", str(path), "--trace", str(trace_csv), "--write", "--max-frequency", "40",
+                 "--memory", "8"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("codegen identify: design.shaper: got 'keys in another form', expected a [shaper] table "
+                           "whose mode_source, explicit_modes"), line
+    assert path.read_bytes() == before
