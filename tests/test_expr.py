@@ -372,8 +372,10 @@ def test_random_expressions_parse_to_their_value(tree, point):
     # log(sin(pi)) to log(0) = zoo: an intermediate that only rounding keeps off zero is not well conditioned.
     assume(all(v == 0 or abs(v) > 1e-40 for v in inner))
     # x**0.5 has an unbounded derivative at x = 0: evalf's 30-digit (1.0 - 1.0) is a tiny signed number
-    # and (-1e-80)**0.5 is imaginary, so a fractional power of a base at zero is not well conditioned.
-    bases = [mpeval(s[1], point) for s in subtrees(tree) if s[0] == "pow" and not float(s[2]).is_integer()]
+    # and (-1e-80)**0.5 is imaginary, so a fractional power of a base at zero is not well conditioned;
+    # sqrt(x) is the same power (evalf gave sqrt(pi - pi) = 3.3e-69 i).
+    bases = [mpeval(s[1], point) for s in subtrees(tree)
+             if (s[0] == "pow" and not float(s[2]).is_integer()) or s[0] == "sqrt"]
     assume(all(abs(b) > 1e-12 for b in bases))
     value = e.sympy.evalf(30, subs={sympy.Symbol(n, real=True): sympy.Float(v, 30) for n, v in point.items()})
     assert value.is_real, (text, value)
