@@ -107,12 +107,18 @@ def _dask_client(scheduler: str, workers: int):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
         return Client(cluster), cluster
+    import socket
+
+    host, _, port = scheduler.split("://", 1)[1].rpartition(":")
     try:
+        # A refused or unroutable address answers here at once; Dask's client would retry until its timeout.
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
         client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         reason = " ".join(str(exc).split())[:80] or type(exc).__name__
-        raise DesignError([Problem("scheduler", scheduler, f"a reachable Dask scheduler address (no answer in "
-                                                           f"{CONNECT_TIMEOUT_S:g} s: {reason})",
+        if isinstance(exc, TimeoutError):
+            reason = f"no answer in {CONNECT_TIMEOUT_S:g} s"
+        raise DesignError([Problem("scheduler", scheduler, f"a reachable Dask scheduler address ({reason})",
                                    argument=True)]) from None
     return client, None
 
