@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.report.quantities import quantities
+from codegen.studies.runs import batchable
 from codegen.studies.summary import summary_stats
 
 __all__ = ["MonteCarloResult", "sample_parameters", "run_monte_carlo", "summary_stats", "CHUNK_PLANTS"]
@@ -51,17 +52,6 @@ SCALAR = ("float64 generated C, one closed loop per sample (firmware_sim.harness
           "without a direction bit)")
 SCALAR_CHUNK = 25
 """Samples per task of the per-sample runs (progress granularity)."""
-
-
-def batchable(design) -> bool:
-    """Whether :func:`firmware_sim.batch.simulate_batch` runs ``design``'s loop as the scalar loop does: the
-    pendulum, or a plant read by a position encoder and driven through an output code without a direction bit."""
-    if design.plant is not None:
-        return True
-    from codegen.tables import controller_tables
-
-    t = controller_tables(design)
-    return t.sensor_kind == "encoder" and not t.sign_bit
 
 
 def sample_parameters(design, n: int, seed: int):

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from codegen.design import Design
     from firmware_sim.scenarios import Scenario
 
-__all__ = ["Case", "StudyContext", "run_chunk", "METRICS"]
+__all__ = ["Case", "StudyContext", "run_chunk", "batchable", "METRICS"]
 
 METRICS = ("settling_time_s", "overshoot_pct", "max_abs_u", "rms_vibration_accel")
 """The metrics of every run, in column order (definitions of :mod:`firmware_sim.metrics`, on the vibration
@@ -69,6 +69,19 @@ class StudyContext:
     scenario: Scenario
 
 
+def batchable(design, tables=None) -> bool:
+    """Whether :func:`firmware_sim.batch.simulate_batch` runs ``design``'s loop as the scalar loop does: the
+    pendulum, or a plant read by a position encoder and driven through an output code without a direction bit
+    (``tables``: the design's controller tables, when already computed)."""
+    if design.plant is not None:
+        return True
+    if tables is None:
+        from codegen.tables import controller_tables
+
+        tables = controller_tables(design)
+    return tables.sensor_kind == "encoder" and not tables.sign_bit
+
+
 _FACTORIES: dict = {}    # design sha256 -> compiled float64 controller factory, per process
 
 
@@ -82,8 +95,7 @@ def _scalar(case: Case, params, scenario) -> np.ndarray:
     out = np.empty((len(params), len(METRICS)))
     for i, p in enumerate(params):
         m = simulate(case.design, _FACTORIES[key](), scenario, shaper=case.shaped, params=p).metrics
-        rms = m.get("rms_vibration_accel", m.get("rms_payload_accel"))
-        out[i] = [np.nan if v is None else v for v in (m["settling_time_s"], m["overshoot_pct"], m["max_abs_u"], rms)]
+        out[i] = [np.nan if m[k] is None else m[k] for k in METRICS]
     return out
 
 

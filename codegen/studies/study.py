@@ -17,7 +17,7 @@ import numpy as np
 
 from codegen.errors import DesignError, Problem, VerdictError
 from codegen.studies.executors import Executor, check_scheduler, describe
-from codegen.studies.runs import METRICS, Case, StudyContext, run_chunk
+from codegen.studies.runs import METRICS, Case, StudyContext, batchable, run_chunk
 from codegen.studies.sampling import StudyPlan, plan_points
 from codegen.studies.summary import summary_stats
 
@@ -128,8 +128,7 @@ def _cases(design, shapers, path: str = "shapers") -> tuple:
         d = design if n in SHAPER_CASES else with_shaper(design, f"study shaper {n}", types=(n,),
                                                           types_is_list=False)
         t = controller_tables(d)     # a shaper type that cannot be designed here fails now, not in a worker
-        batched = design.plant is not None or (t.sensor_kind == "encoder" and not t.sign_bit)
-        cases.append(Case(n, d, n != "none", batched))
+        cases.append(Case(n, d, n != "none", batchable(d, t)))
     return tuple(cases)
 
 

@@ -170,7 +170,7 @@ def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
         coef, *_ = np.linalg.lstsq(phi, ys, rcond=None)
         return (ys - phi @ coef).reshape(-1)
 
-    lo = np.array([1e-6 if k == "pair" else 1e-6 for k in kinds for _ in range(2 if k == "pair" else 1)])
+    lo = np.full(theta0.size, 1e-6)
     hi = np.array([v for k in kinds for v in ((math.pi / dt, 0.999) if k == "pair" else (10 * math.pi / dt,))])
     theta0 = np.clip(theta0, lo * 1.0001, hi * 0.9999)
     fit = scipy.optimize.least_squares(residual, theta0, bounds=(lo, hi), x_scale="jac", max_nfev=200)
@@ -281,20 +281,16 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
     h = np.asarray(control.markov(y.T, u.reshape(1, -1), m))        # outputs x inputs x time
     h = h.reshape(y.shape[1], 1, m) if h.ndim != 3 else h
     rows = m // 2
-    found = []
+    found = []              # per order: (wn, zeta) of its lightly damped pairs, for the stabilization count
     for r in orders:
-        sysd, sv = control.eigensys_realization(h, r, m=rows, n=m - rows - 1, dt=dt)
-        s, energy = _poles_and_energy(sysd, dt, m)
-        total = float(energy.sum()) or 1.0
-        wn = np.abs(s)
-        zeta = -s.real / np.where(wn > 0, wn, 1.0)
-        keep = (s.imag > 0) & (zeta < max_zeta) & (zeta > 0) & (wn < 0.95 * math.pi / dt)
-        # a complex pair's energy: twice the upper pole's
-        found.append([(float(wn[i]), float(zeta[i]), float(2 * energy[i] / total)) for i in np.flatnonzero(keep)])
+        sysd, _ = control.eigensys_realization(h, r, m=rows, n=m - rows - 1, dt=dt)
+        s_ref, e_ref = _poles_and_energy(sysd, dt, m)
+        wn = np.abs(s_ref)
+        zeta = -s_ref.real / np.where(wn > 0, wn, 1.0)
+        keep = (s_ref.imag > 0) & (zeta < max_zeta) & (zeta > 0) & (wn < 0.95 * math.pi / dt)
+        found.append([(float(wn[i]), float(zeta[i])) for i in np.flatnonzero(keep)])
     stable: list[tuple[float, float, float, float, float, int]] = []
-    # The prediction-error refinement starts from the highest order's stable poles.
-    sysd, _ = control.eigensys_realization(h, orders[-1], m=rows, n=m - rows - 1, dt=dt)
-    s_ref, e_ref = _poles_and_energy(sysd, dt, m)
+    # The prediction-error refinement starts from the highest order's poles (the loop's last realization).
     # A high order splits a mode into near-duplicate pairs (the fit is then ill-conditioned): keep the pair
     # carrying the most energy of any within DUPLICATE_SPREAD of each other in wn.
     kept: list[complex] = []

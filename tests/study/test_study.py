@@ -14,6 +14,7 @@ from codegen.errors import DesignError, VerdictError
 from codegen.report.montecarlo import run_monte_carlo
 from codegen.studies import run_study
 from codegen.studies import study as study_module
+from codegen.studies.runs import METRICS
 from codegen.studies.store import PROVENANCE_PREFIX
 from test_sampling import PLANT_DESIGNS
 
@@ -44,8 +45,7 @@ def test_every_row_is_the_single_closed_loop_at_its_point(designs, name):
             params = d.plant_model.study_point(r.plan.point(i))
             m = simulate(d, make_controller(d, kind="reference", target="float64"), sc, shaper=shaped,
                          params=params).metrics
-            rms = m.get("rms_vibration_accel", m.get("rms_payload_accel"))
-            want = [np.nan if v is None else v for v in (m["settling_time_s"], m["overshoot_pct"], m["max_abs_u"], rms)]
+            want = [np.nan if m[k] is None else m[k] for k in METRICS]
             assert np.array_equal(r.metrics[c, i, :3], want[:3], equal_nan=True), (name, shaped, i)
             assert r.metrics[c, i, 3] == pytest.approx(want[3], rel=1e-14, abs=0), (name, shaped, i)
 
