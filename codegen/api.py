@@ -43,7 +43,8 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "measure", "verify", "VerifyResult", "simulate", "study", "identify", "write_identified_modes", "design_report",
+    "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "identify",
+    "write_identified_modes", "design_report",
     "NUMERIC_TARGETS",
 ]
 
@@ -611,6 +612,113 @@ def study(design: Design, samples: int, *, params: dict[str, str] | None = None,
     return run_study(_design(design), samples, params=params, shapers=tuple(shapers), seed=seed,
                      scheduler=scheduler, workers=workers, duration_s=duration_s, out=out, resume=resume,
                      chunk_runs=chunk_runs, progress=progress)
+
+
+MAX_DAQ_DURATION_S = 86400.0     # s: a day of real time at most
+
+
+def daq_run(design: Design, *, backend: str = "sim", target: str = "float64", scenario: str = "square",
+            duration_s: float | None = None, amplitude: float | None = None, shaper: bool | None = None,
+            priority: int | None = None, cpu: int | None = None, load_ns: int = 0, device: str | None = None) -> dict:
+    """Run the design's generated real-time loop (the Linux DAQ target) for a scenario, in real time.
+
+    Parameters
+    ----------
+    design : Design
+    backend : {"sim", "comedi"}
+        ``sim``: the nonlinear plant simulator in this process, one sample per period through shared
+        memory; ``comedi``: a DAQ card through libcomedi (``[daq.comedi]`` names its channels).
+    target : {"float32", "float64"}
+    scenario : {"step", "square", "operator"}
+        The reference (the design's ``[simulation]`` amplitude and square period).
+    duration_s : float, optional
+        Seconds of real time; default the design's ``[simulation] duration_s``.
+    amplitude : float, optional
+        Reference amplitude (measured units); default the design's.
+    shaper : bool, optional
+        Drive the loop with the shaped reference; default: when the design has a shaper.
+    priority : int, optional
+        SCHED_FIFO priority 1..99 (0: the default scheduler); default ``[daq] priority``.
+    cpu : int, optional
+        CPU to pin the loop to (-1: none); default ``[daq] cpu``.
+    load_ns : int
+        Busy time added to every period (ns): a period the machine cannot hold, to see misses counted.
+    device : str, optional
+        comedi: the device file; default ``[daq.comedi] device``.
+
+    Returns
+    -------
+    dict
+        ``periods``, ``deadline_misses``, ``latency_us``/``compute_us``/``io_us`` (``min``, ``p50``,
+        ``p99``, ``max``), ``mismatches`` (the record replayed through the Python reference: periods
+        whose code, command, status or direction differ), ``encoder_jumps``, ``scheduler``,
+        ``memory_locked``, ``stopped_by``, ``delay`` (what the timing would do on hardware) and, on the
+        sim backend, ``closed_loop``: the run against ``simulate``'s with the Python reference.
+
+    Examples
+    --------
+    >>> import codegen
+    >>> r = codegen.daq_run(codegen.load_design(), duration_s=0.5)   # doctest: +SKIP
+    >>> r["mismatches"], r["closed_loop"]["identical_to_simulate"]   # doctest: +SKIP
+    (0, True)
+    """
+    from codegen.daq.emit import DAQ_TARGETS
+    from codegen.daq.run import BACKENDS, run_daq
+    from firmware_sim.scenarios import SCENARIOS
+
+    _design(design)
+    problems: list[Problem] = []
+    if backend not in BACKENDS:
+        problems.append(Problem("backend", backend, f"one of {', '.join(BACKENDS)}", argument=True))
+    if target not in DAQ_TARGETS:
+        problems.append(Problem("target", target, f"one of {', '.join(DAQ_TARGETS)} (the DAQ target's float "
+                                                  "controllers)", argument=True))
+    if scenario not in SCENARIOS:
+        problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}", argument=True))
+    if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= MAX_DAQ_DURATION_S):
+        problems.append(Problem("duration_s", duration_s, f"a number > 0 and <= {MAX_DAQ_DURATION_S:g} (s)",
+                                argument=True))
+    if design.plant_model is not None and design.signals is not None and amplitude is not None:
+        ref = design.limits.reference_range
+        reach = max(-ref[0], ref[1])
+        if not (_finite(amplitude) and 0 < amplitude <= reach):
+            problems.append(Problem("amplitude", amplitude, f"a number > 0 and <= {reach:g} "
+                                    f"({design.signals.measured.unit}, inside limits.reference_range)", argument=True))
+    if shaper is not None and not _is_bool(shaper):
+        problems.append(Problem("shaper", shaper, "True, False or None", argument=True))
+    if shaper and design.shaper is None:
+        problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (to shape the reference)"))
+    if priority is not None and not (_whole(priority) and 0 <= priority <= 99):
+        problems.append(Problem("priority", priority, "an integer 0..99 (0: the default scheduler)", argument=True))
+    if cpu is not None and not (_whole(cpu) and -1 <= cpu <= 4095):
+        problems.append(Problem("cpu", cpu, "an integer -1..4095 (-1: not pinned)", argument=True))
+    if not (_whole(load_ns) and 0 <= load_ns <= 1_000_000_000):
+        problems.append(Problem("load_ns", load_ns, "an integer 0..1000000000 (ns)", argument=True))
+    if device is not None and backend != "comedi":
+        problems.append(Problem("device", device, "no device for the sim backend", argument=True))
+    if design.plant_model is None or design.controller is None:
+        problems.append(Problem("plant", Problem.MISSING, "a [plant] and a [controller] table (the loop runs "
+                                                          "the design's controller)"))
+    if problems:
+        raise DesignError(problems)
+    return run_daq(design, backend=backend, target=target, scenario=scenario, duration_s=duration_s,
+                   amplitude=amplitude, shaper=shaper, priority=priority, cpu=cpu, load_ns=int(load_ns),
+                   device=device)
+
+
+def daq_library(design: Design, target: str = "float64") -> Path:
+    """The design's controller built as a shared library with the flat C ABI (``<name>_<sfx>_abi.h``).
+
+    Built once per content in the build cache; load it with :mod:`ctypes` (see
+    :func:`codegen.daq.abi.load_abi`) or from LabVIEW's Call Library Function Node.
+    """
+    from codegen.daq.build import build_daq
+    from codegen.daq.emit import DAQ_TARGETS, daq_context, daq_files
+
+    _design(design)
+    if target not in DAQ_TARGETS:
+        raise DesignError([Problem("target", target, f"one of {', '.join(DAQ_TARGETS)}", argument=True)])
+    return build_daq(daq_files(design, target, generate(design, target)), daq_context(design, target), "library")
 
 
 def identify(design: Design, trace, *, time: str | None = None, input: str | None = None, outputs=None,

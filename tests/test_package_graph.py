@@ -36,7 +36,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("codegen.emit",),                                    # C text
     ("codegen.targets",),                                 # toolchains and Cortex-M parts (no design)
     ("codegen.proof",),                                  # C compiled and proved against the references
-    ("codegen.studies",),                                  # robustness studies over many plants (Dask)
+    ("codegen.studies", "codegen.daq"),                    # studies over many plants (Dask); the Linux DAQ target
     ("codegen.review", "codegen.report"),                # what `design --json` and `report` print
     ("codegen.api",),                                     # the Python API
     ("codegen.commands",),                                # the CLI's sub-commands

@@ -5,7 +5,7 @@ Each module defines ``HELP`` (one line), ``add_arguments(parser)`` and
 listed here in the order ``codegen --help`` shows them.
 """
 
-from codegen.commands import build, check, design, identify, new, report, simulate, study, verify
+from codegen.commands import build, check, daq, design, identify, new, report, simulate, study, verify
 
 REGISTRY = {
     "new": new,
@@ -15,6 +15,7 @@ REGISTRY = {
     "identify": identify,
     "build": build,
     "verify": verify,
+    "daq": daq,
     "check": check,
     "report": report,
 }

@@ -31,6 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="generated", help="output root (default: generated)")
     p.add_argument("--baremetal", action="store_true",
                    help="also write OUT/<design>/<target>-baremetal/<machine>/: the bare-metal test image sources")
+    p.add_argument("--daq", choices=("linux",), default=None,
+                   help="also write OUT/<design>/<target>-daq-linux/: the real-time loop for a Linux target computer "
+                        "(sim and comedi backends), the controller's shared library with a flat C ABI, a Makefile "
+                        "(float32 and float64)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--measure", action="store_true",
                    help="also measure the C on the target's emulated Cortex-M parts (instructions per step, stack, "
@@ -74,14 +78,29 @@ def run(args, out) -> int:
     require_folder_path(args.out, "--out")
     design = api.load_design(args.design)
     folder, machine_folders = _folders(args, design)
-    for f in (folder, *machine_folders.values()):   # refuse a foreign or unwritable folder before any work
+    daq_folder = folder.parent / f"{args.target}-daq-{args.daq}"
+    if args.daq is not None:
+        from codegen.daq.emit import check_daq_target
+
+        check_daq_target(args.target)
+    for f in (folder, *machine_folders.values(), *((daq_folder,) if args.daq else ())):
+        # refuse a foreign or unwritable folder before any work
         check_destination(f, force=args.force, option="--out")
     # everything is computed before anything is written; the writer adds the manifest itself
     sheet = api.measure(design, args.target) if args.measure else None
     files = {k: v for k, v in api.generate(design, args.target, compliance=sheet).items() if k != MANIFEST}
     extra = _baremetal_files(design, args.target, files, machine_folders) if args.baremetal else {}
+    daq_tree = None
+    if args.daq is not None:
+        from codegen.daq.emit import daq_files
+
+        daq_tree = daq_files(design, args.target, files)
     changed = write_tree(folder, files, force=args.force, option="--out")
     print(f"{folder}: {len(files)} files {'written' if changed else 'unchanged'}")
+    if daq_tree is not None:
+        changed = write_tree(daq_folder, daq_tree, force=args.force, option="--out")
+        print(f"{daq_folder}: {len(daq_tree)} files {'written' if changed else 'unchanged'}; build with make "
+              f"(make comedi for a DAQ card)")
     parts = numeric_target(args.target).parts
     for machine, tree in extra.items():
         sub = machine_folders[machine]

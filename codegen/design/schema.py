@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from codegen.design.antiwindup import AntiWindupSpec, read_anti_windup
 from codegen.design.fixed_section import FixedPointSpec, parse_fixed_point
+from codegen.design.daq_section import DaqSpec, parse_daq
 from codegen.design.hardware_section import (ActuatorSpec, LimitsSpec, SensorSpec, SimulationSpec, hardware_signals,
                                              parse_actuator, parse_limits, parse_sensor, parse_simulation)
 from codegen.design.physics import check_physics
@@ -105,6 +106,8 @@ class Design:
         the pendulum's defaults for a pendulum2 file without the table; None without a plant.
     anti_windup : AntiWindupSpec
         ``[controller] anti_windup`` / ``back_calculation_gain`` as written (:mod:`codegen.design.antiwindup`).
+    daq : DaqSpec
+        ``[daq]``, the Linux real-time target's settings (:mod:`codegen.design.daq_section`); defaults when absent.
     synthesis : SynthesisRecord or None
         The QFT synthesis result behind a synthesized G or F (:class:`codegen.design.synthesis_record.SynthesisRecord`);
         None when both come from the file. While it is None for a synthesized source (``load_design(...,
@@ -133,6 +136,7 @@ class Design:
     plant_model: PlantModel | None = field(default=None, compare=False)
     signals: SignalsSpec | None = None
     anti_windup: AntiWindupSpec = field(default_factory=AntiWindupSpec)
+    daq: DaqSpec = field(default_factory=DaqSpec)
     document: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -285,6 +289,7 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
         shaper = parse_shaper(shaper_r, sampling=sampling)
 
     fixed_point = parse_fixed_point(root.section("fixed_point", required=False))
+    daq = parse_daq(root.section("daq", required=False), measured_unit)
 
     if plant_r is None and qft_r is None:
         root.problems.append(Problem("plant", Problem.MISSING,
@@ -310,5 +315,5 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
         actuator=actuator, limits=limits, simulation=simulation, qft=qft, shaper=shaper,
         fixed_point=fixed_point, controller_source=controller_source or "file",
         prefilter_source=prefilter_source or "file", plant_model=plant_model, signals=signals,
-        anti_windup=anti_windup, document=document,
+        anti_windup=anti_windup, daq=daq, document=document,
     )

@@ -31,7 +31,7 @@ from codegen.numeric import TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
 from codegen.tables import ControllerTables, controller_tables
 
-__all__ = ["generate", "TARGETS", "api_section", "render_context"]
+__all__ = ["generate", "TARGETS", "api_section", "render_context", "template_env"]
 
 TARGETS = TARGET_NAMES  # every numeric target (codegen.numeric), in registry order
 API_BEGIN = "/* BEGIN API"
@@ -83,6 +83,11 @@ def _env() -> jinja2.Environment:
                              keep_trailing_newline=True, autoescape=False, finalize=_finalize)
     env.filters.update(fits=_fits, text=_text)
     return env
+
+
+def template_env() -> jinja2.Environment:
+    """The jinja2 environment of every C template (strict: only text and checked integers print)."""
+    return _env()
 
 
 def render_context(design: Design, target: str, tables: ControllerTables | None = None) -> dict:
