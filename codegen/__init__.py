@@ -15,7 +15,8 @@ from codegen.version import __version__
 
 _API = ("load_design", "design_from_text", "make_design", "with_controller", "design_text",
         "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-        "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "identify", "design_report",
+        "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "load_trace", "identify",
+        "design_report",
         "NUMERIC_TARGETS")
 _OTHER = {"Design": "codegen.design", "TF": "codegen.lti", "as_tf": "codegen.lti",
           "DesignError": "codegen.errors", "BuildError": "codegen.errors", "ToolchainError": "codegen.errors",

@@ -43,7 +43,7 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
     "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
-    "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "identify",
+    "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "load_trace", "identify",
     "write_identified_modes", "design_report",
     "NUMERIC_TARGETS",
 ]
@@ -721,6 +721,14 @@ def daq_library(design: Design, target: str = "float64") -> Path:
     return build_daq(daq_files(design, target, generate(design, target)), daq_context(design, target), "library")
 
 
+def load_trace(path, *, time: str | None = None, input: str | None = None, outputs=None):
+    """A recorded trace from a CSV file (a header row; ``time`` default the first column, ``input`` the second,
+    ``outputs`` every other), validated (:func:`codegen.sysid.read_trace`): a :class:`codegen.sysid.Trace`."""
+    from codegen.sysid import read_trace
+
+    return read_trace(_path(path, "trace"), time=time, input=input, outputs=outputs)
+
+
 def identify(design: Design, trace, *, time: str | None = None, input: str | None = None, outputs=None,
              max_frequency_rad_s: float | None = None, memory_s: float | None = None):
     """The lightly damped modes of a recorded trace (:mod:`codegen.sysid`).
@@ -742,11 +750,10 @@ def identify(design: Design, trace, *, time: str | None = None, input: str | Non
     codegen.sysid.Identification
         ``modes`` (``wn_rad_s``, ``zeta``, ``wn_std``, ``zeta_std``, ``energy``) and ``fit``; ``to_dict()``.
     """
-    from codegen.sysid import Trace, identify_modes, read_trace
+    from codegen.sysid import Trace, identify_modes
 
     design = _design(design)
-    tr = trace if isinstance(trace, Trace) else read_trace(_path(trace, "trace"), time=time, input=input,
-                                                           outputs=outputs)
+    tr = trace if isinstance(trace, Trace) else load_trace(trace, time=time, input=input, outputs=outputs)
     # The design's modes only give defaults: a design without computable modes can still be identified.
     needs_default = max_frequency_rad_s is None or memory_s is None
     modes = design_shaper(design).modes if design.shaper is not None and needs_default else ()

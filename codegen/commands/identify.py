@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+WRITE_MIN_ENERGY = 0.05
+"""Modes carrying less of the vibration than this (-) are reported, not written into the design (nor designed
+for in the calibration graph's shaped prediction)."""
 HELP = ("identify the lightly damped modes (wn, zeta, their spread, their share of the vibration) from a recorded "
         "trace of the excitation and measured outputs (CSV)")
 
-WRITE_MIN_ENERGY = 0.05
-"""Modes carrying less of the vibration than this (-) are reported, not written into the design."""
 
 OPTION_FIELDS = {"trace": "--trace", "time": "--time", "input": "--input", "outputs": "--output",
                  "max_frequency_rad_s": "--max-frequency", "memory_s": "--memory"}
@@ -30,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--write", action="store_true",
                    help="put the modes carrying at least 5 %% of the vibration into the design file (--design) as "
                         "mode_source = \"identified\" with the trace's SHA-256; the rest of the file is kept")
+    p.add_argument("--plot", metavar="FILE.png", default=None,
+                   help="write the calibration graph: each output's measured spectrum, the fitted model's and the "
+                        "predicted spectrum under a shaper designed from the identified modes")
     p.add_argument("--json", action="store_true", help='print {"modes": [...], "fit": {...}}')
 
 
@@ -37,10 +41,18 @@ def run(args, out) -> int:
     from codegen import api
 
     design = api.load_design(args.design)
-    result = api.identify(design, args.trace, time=args.time, input=args.input, outputs=args.output,
-                          max_frequency_rad_s=args.max_frequency, memory_s=args.memory)
+    if args.plot is not None:
+        from codegen.commands.simulate import check_plot_path
+
+        check_plot_path(args.plot)
+    trace = api.load_trace(args.trace, time=args.time, input=args.input, outputs=args.output)
+    result = api.identify(design, trace, max_frequency_rad_s=args.max_frequency, memory_s=args.memory)
     if args.write:
         written = api.write_identified_modes(args.design, result, min_energy=WRITE_MIN_ENERGY)
+    if args.plot is not None:
+        from codegen.report.calibration import plot_calibration
+
+        plot_calibration(design, trace, result, args.plot, min_energy=WRITE_MIN_ENERGY)
     if args.json:
         out(result.to_dict())
         return 0

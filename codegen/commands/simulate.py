@@ -41,8 +41,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 OPTION_FIELDS = {"amplitude_m": "--amplitude", "duration_s": "--duration", "anti_windup": "--anti-windup"}
 
 
-def _check_plot_path(path: str) -> None:
-    """A ``--plot`` that cannot be written is refused before the simulation runs."""
+def check_plot_path(path: str) -> None:
+    """A ``--plot`` that cannot be written (or not a .png) is refused before the work runs."""
+    if not path.lower().endswith(".png"):
+        raise DesignError(Problem("--plot", path, "a file name ending in .png"))
     from codegen.fsfaults import fs_problem
 
     try:
@@ -70,9 +72,7 @@ def run(args, out) -> int:
 
     design = api.load_design(args.design)
     if args.plot is not None:
-        if not args.plot.lower().endswith(".png"):
-            raise DesignError(Problem("--plot", args.plot, "a file name ending in .png"))
-        _check_plot_path(args.plot)
+        check_plot_path(args.plot)
     result = api.simulate(design, args.scenario, shaper=args.shaper == "on", controller=args.controller,
                           target=args.target, duration_s=args.duration, amplitude_m=args.amplitude,
                           variant=args.variant, anti_windup=args.anti_windup)

@@ -93,6 +93,9 @@ class Identification:
 
     modes: list
     fit: dict = field(default_factory=dict)
+    model_poles: tuple = ()
+    """The refined model's continuous poles (rad/s; each complex pair once, upper half-plane), every one the fit
+    kept, the lightly damped modes among them: what :mod:`codegen.sysid.spectrum` draws the fitted model from."""
 
     def to_dict(self) -> dict:
         return {"modes": [m.to_dict() for m in self.modes], "fit": self.fit}
@@ -215,6 +218,27 @@ def _refine(u: np.ndarray, y: np.ndarray, dt: float, poles: np.ndarray):
     return refined, errors, np.array(energy), float(math.sqrt(sigma2)), np.array(explained)
 
 
+def prepared(trace, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """The trace's input and outputs as the fit sees them: less their first sample (the rest the record starts
+    from), decimated by ``q`` with zero-phase FIR filters in stages of at most 10 (scipy's advice for its design)."""
+    import scipy.signal
+
+    u = trace.u - trace.u[0]
+    y = trace.y - trace.y[0]
+    if q > 1:
+        factors, left = [], q
+        for f in range(10, 1, -1):
+            while left % f == 0 and left > 1:
+                factors.append(f)
+                left //= f
+        if left > 1:
+            factors.append(left)
+        for f in factors:
+            u = scipy.signal.decimate(u, f, ftype="fir", zero_phase=True)
+            y = scipy.signal.decimate(y, f, ftype="fir", zero_phase=True, axis=0)
+    return u, y
+
+
 def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None = None,
                    orders: tuple[int, ...] | None = None, max_zeta: float = MAX_ZETA) -> Identification:
     """The lightly damped modes of the response of ``trace.y`` to ``trace.u`` (see the module docstring).
@@ -230,7 +254,6 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
         Model orders realized (even); default 8 to 24 by 2.
     """
     import control
-    import scipy.signal
 
     nyquist = math.pi / trace.dt
     if not (math.isfinite(max_frequency_rad_s) and 0 < max_frequency_rad_s < nyquist):
@@ -263,20 +286,7 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
                                    f"a record at least three times the impulse response fitted ({3 * m * dt:.3g} s "
                                    f"or more for memory_s = {m * dt:.3g} s); the lowest mode needs several of its "
                                    f"periods", argument=True)])
-    u = trace.u - trace.u[0]
-    y = trace.y - trace.y[0]
-    if q > 1:
-        # decimate in stages of at most 10 (scipy's advice for its FIR design)
-        factors, left = [], q
-        for f in range(10, 1, -1):
-            while left % f == 0 and left > 1:
-                factors.append(f)
-                left //= f
-        if left > 1:
-            factors.append(left)
-        for f in factors:
-            u = scipy.signal.decimate(u, f, ftype="fir", zero_phase=True)
-            y = scipy.signal.decimate(y, f, ftype="fir", zero_phase=True, axis=0)
+    u, y = prepared(trace, q)
     n = u.size
     h = np.asarray(control.markov(y.T, u.reshape(1, -1), m))        # outputs x inputs x time
     h = h.reshape(y.shape[1], 1, m) if h.ndim != 3 else h
@@ -333,4 +343,4 @@ def identify_modes(trace, *, max_frequency_rad_s: float, memory_s: float | None 
            "modes_share_of_response": float(explained / total_energy),
            "refinement": "separable least-squares output-error fit of the poles (scipy.optimize.least_squares)",
            "residual_rms": rms, "poles_refined": int(refined.size)}
-    return Identification(modes, fit)
+    return Identification(modes, fit, model_poles=tuple(complex(p) for p in refined))

@@ -203,3 +203,40 @@ def test_an_output_the_excitation_does_not_drive_has_no_modes(output):
     y = rng.normal(0, 1, n) if output == "noise" else 2.0 * u
     r = identify_modes(trace_from_arrays(t, u, y), max_frequency_rad_s=30.0, memory_s=5.0)
     assert r.modes == []
+
+
+def test_the_calibration_graph(tmp_path, pendulum, capsys, monkeypatch):
+    """``--plot``: the measured spectrum, the fitted model's (which explains the record) and the prediction under
+    the shaper designed from the identified modes, which notches every mode it was designed for."""
+    from codegen.cli import main
+    from codegen.commands.identify import WRITE_MIN_ENERGY
+    from codegen.report.calibration import calibration_shaper
+    from codegen.sysid.spectrum import calibration_spectra
+
+    d, _ = pendulum
+    tr = record(d, "step", outputs=("accelerometer",), seed=3, daq_period_s=0.002)
+    r = api.identify(d, tr)
+    shaper, types = calibration_shaper(d, r, WRITE_MIN_ENERGY)
+    assert shaper is not None and len(types) == sum(m.energy >= WRITE_MIN_ENERGY for m in r.modes)
+    sp = calibration_spectra(tr, r, shaper=shaper)
+    assert sp.fit_share > 0.99
+    for m in r.modes:
+        if m.energy >= WRITE_MIN_ENERGY:
+            k = int(np.argmin(abs(sp.w_rad_s - m.wn_rad_s)))
+            assert sp.shaped[k] < 0.5 * sp.model[k], (m.wn_rad_s, sp.shaped[k], sp.model[k])
+            assert 0.5 < sp.model[k] / sp.measured[k] < 2.0
+    path = tmp_path / "trace.csv"
+    rows = ["time [s],reference [m],accelerometer [m/s^2]"]
+    rows += [",".join(repr(float(v)) for v in (t, u, *y)) for t, u, y in zip(tr.t, tr.u, tr.y)]
+    path.write_text("\n".join(rows) + "\n")
+    pngs = [tmp_path / "a.png", tmp_path / "b.png"]
+    for png in pngs:
+        assert main(["identify", "--trace", str(path), "--plot", str(png)]) == 0
+    assert pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert pngs[0].read_bytes() == pngs[1].read_bytes()          # reproducible
+    capsys.readouterr()
+    monkeypatch.chdir(tmp_path)
+    assert main(["identify", "--trace", "trace.csv", "--plot", "graph.svg"]) == 2
+    assert capsys.readouterr().err.strip() == ("codegen identify: --plot: got 'graph.svg', expected a file name "
+                                               "ending in .png")
+    assert not (tmp_path / "graph.svg").exists()
