@@ -614,7 +614,7 @@ def study(design: Design, samples: int, *, params: dict[str, str] | None = None,
                      chunk_runs=chunk_runs, progress=progress)
 
 
-MAX_DAQ_DURATION_S = 86400.0     # s: a day of real time at most
+MAX_DAQ_DURATION_S = 86400.0     # s: a day of real time at most (and the record's 1e7 periods)
 
 
 def daq_run(design: Design, *, backend: str = "sim", target: str = "float64", scenario: str = "square",
@@ -675,9 +675,12 @@ def daq_run(design: Design, *, backend: str = "sim", target: str = "float64", sc
                                                   "controllers)", argument=True))
     if scenario not in SCENARIOS:
         problems.append(Problem("scenario", scenario, f"one of {', '.join(SCENARIOS)}", argument=True))
-    if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= MAX_DAQ_DURATION_S):
-        problems.append(Problem("duration_s", duration_s, f"a number > 0 and <= {MAX_DAQ_DURATION_S:g} (s)",
-                                argument=True))
+    from codegen.daq.record import MAX_RECORD_PERIODS
+
+    longest = min(MAX_DAQ_DURATION_S, (MAX_RECORD_PERIODS - 1) * design.sampling.control_period_s)
+    if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
+        problems.append(Problem("duration_s", duration_s, f"a number > 0 and <= {longest:.10g} (s: the loop records "
+                                                          f"at most {MAX_RECORD_PERIODS - 1} periods)", argument=True))
     if design.plant_model is not None and design.signals is not None and amplitude is not None:
         ref = design.limits.reference_range
         reach = max(-ref[0], ref[1])
@@ -690,8 +693,10 @@ def daq_run(design: Design, *, backend: str = "sim", target: str = "float64", sc
         problems.append(Problem("shaper", Problem.MISSING, "a [shaper] table in the design (to shape the reference)"))
     if priority is not None and not (_whole(priority) and 0 <= priority <= 99):
         problems.append(Problem("priority", priority, "an integer 0..99 (0: the default scheduler)", argument=True))
-    if cpu is not None and not (_whole(cpu) and -1 <= cpu <= 4095):
-        problems.append(Problem("cpu", cpu, "an integer -1..4095 (-1: not pinned)", argument=True))
+    from codegen.design.daq_section import MAX_CPU
+
+    if cpu is not None and not (_whole(cpu) and -1 <= cpu <= MAX_CPU):
+        problems.append(Problem("cpu", cpu, f"an integer -1..{MAX_CPU} (-1: not pinned)", argument=True))
     if not (_whole(load_ns) and 0 <= load_ns <= 1_000_000_000):
         problems.append(Problem("load_ns", load_ns, "an integer 0..1000000000 (ns)", argument=True))
     if device is not None and backend != "comedi":

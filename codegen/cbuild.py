@@ -32,7 +32,7 @@ from typing import Any
 from codegen.errors import BuildError, ToolchainError
 from codegen.fsfaults import fs_problem
 
-__all__ = ["CModule", "build_module", "cache_dir", "FLOAT_FLAGS", "WARNING_FLAGS"]
+__all__ = ["CModule", "build_module", "cache_dir", "compiler_version", "FLOAT_FLAGS", "WARNING_FLAGS"]
 
 FLOAT_FLAGS = ("-O2", "-ffp-contract=off", "-fno-fast-math")
 WARNING_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wshadow")
@@ -44,6 +44,12 @@ def cache_dir() -> Path:
     if root:
         return Path(root)
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "codegen"
+
+
+@cache
+def compiler_version(cc: str) -> str:
+    """The first line of ``cc --version`` (part of every build's cache key)."""
+    return _compiler_version(cc)
 
 
 @cache

@@ -225,7 +225,8 @@ def _sensor_and_actuator(design: Design, start: int) -> tuple[Callable[[float, f
 def simulate(design: Design, controller: Controller, scenario: Scenario, *, shaper: bool = False,
              params: PendulumParameters | Mapping[str, float] | None = None, variant: str | None = None,
              substeps: int | None = None, start_count: int | None = None, initial_x_m: float = 0.0,
-             plant_model=None, signals=None, initial_state: Mapping[str, float] | None = None) -> SimResult:
+             plant_model=None, signals=None, initial_state: Mapping[str, float] | None = None,
+             input_delays_s=None, delay_resolution: int = 10) -> SimResult:
     """Run the closed loop on the nonlinear plant.
 
     Parameters
@@ -257,6 +258,14 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
     initial_state : mapping state name -> value, optional
         A model plant's states at t = 0 (each in its unit; the others 0), e.g. its operating
         point; ``initial_x_m`` then still sets the measured state if it is not 0. Not for the pendulum.
+    input_delays_s : sequence of float, optional
+        A computational delay per step (s): step k's command acts ``input_delays_s[k]`` after t_k, the
+        previous command held until then (what a real-time loop's wake-up latency and compute time do;
+        a delay beyond the period holds the previous command for the whole period). The plant is then
+        integrated at ``delay_resolution`` steps per period, each delay rounded to the nearest of them,
+        and the recorded arrays are those at t_k (the input: the one held at the period's end).
+    delay_resolution : int
+        Plant steps per control period with ``input_delays_s`` (the delays' resolution is T / it).
     """
     d_model, d_signals = _design_plant(design)
     model = plant_model if plant_model is not None else d_model
@@ -279,6 +288,17 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
     raw_of, needs_integral, input_of = _sensor_and_actuator(design, start)
     T = scenario.period_s
     n = scenario.n_steps
+    fine = 1
+    if input_delays_s is not None:
+        fine = int(delay_resolution)
+        if fine < 1:
+            raise ValueError(f"delay_resolution: got {delay_resolution!r}, expected an integer >= 1")
+        delays = [float(d) for d in input_delays_s]
+        if len(delays) != n:
+            raise ValueError(f"input_delays_s: got {len(delays)} delays, expected one per step ({n})")
+        switch = [min(fine, max(0, int(round(d / (T / fine))))) for d in delays]
+        substeps = max(1, -(-substeps // fine))
+    T_plant = T / fine
     sim: PendulumSimulator | PlantSimulator
     values: PendulumParameters | dict[str, float]
     integral: Callable[[], float] = _no_integral
@@ -286,11 +306,11 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
         assert isinstance(params, PendulumParameters) and variant is not None
         if initial_state is not None:
             raise ValueError("initial_state: the pendulum starts at rest with the slider at initial_x_m")
-        sim = PendulumSimulator(params, variant, T, substeps, vibration_output=loop.vibration.name)
+        sim = PendulumSimulator(params, variant, T_plant, substeps, vibration_output=loop.vibration.name)
         sim.state[0] = initial_x_m
         kind, values = variant, params
     else:
-        sim = PlantSimulator(model, params, T, substeps,
+        sim = PlantSimulator(model, params, T_plant, substeps,
                              integrate_output=loop.measured.name if needs_integral else None,
                              vibration_output=loop.vibration.name)
         if initial_state is not None:
@@ -305,7 +325,7 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
             integral = sim.integral_reader()
         kind, values = model.kind, sim.parameter_values
     measure = sim.reader(loop.measured.name)
-    sim.start_recording(n)
+    sim.start_recording(n * fine)
 
     switches = {}
     if scenario.shaper_schedule:
@@ -324,6 +344,7 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
 
     controller.reset(initial_x_m, raw_of(initial_x_m, 0.0))
     enabled = False
+    held = 0.0
     for k in range(n):
         if k in switches:
             enabled = switches[k]
@@ -334,9 +355,18 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
         codes[k] = code
         fcmd[k] = controller.command
         status[k] = controller.status
-        plant_step(u)
+        if fine == 1:
+            plant_step(u)
+        else:
+            for _ in range(switch[k]):
+                plant_step(held)
+            for _ in range(fine - switch[k]):
+                plant_step(u)
+            held = u             # a command later than the period acts at the next one's start
 
     rec = sim.recording()
+    if fine > 1:
+        rec = rec.every(fine)
     t = scenario.time()
     result = SimResult(
         scenario=scenario, variant=kind, params=values, t=t, states=rec.states, outputs=rec.outputs,

@@ -243,6 +243,14 @@ class Recording:
     vibration_accel: np.ndarray
     integral: np.ndarray | None
 
+    def every(self, m: int) -> Recording:
+        """The rows of every ``m``-th step (a recording at ``m`` steps per control period, read at the control
+        periods); the input of each is the one held at the end of its ``m`` steps."""
+        return Recording(states=self.states[::m], inputs=self.inputs.reshape(-1, m)[:, -1],
+                         outputs={k: v[::m] for k, v in self.outputs.items()},
+                         vibration_accel=self.vibration_accel[::m],
+                         integral=None if self.integral is None else self.integral[::m])
+
 
 class _Simulator(ABC):
     """What both simulators share: recording rows and the held input."""

@@ -4,7 +4,7 @@ Builds the design's DAQ folder (what ``codegen build --daq linux`` writes) in th
 runs the scenario in real time on the backend and prints the loop's timing, the replay of its
 record through the Python reference (``mismatches``) and, on the sim backend, the comparison of
 the closed loop with ``codegen simulate``'s. SIGINT or SIGTERM stops the loop: it writes the
-actuator's zero code and the timing so far is printed.
+actuator's zero code, the timing so far is printed, and the command exits 1 saying so.
 """
 
 from __future__ import annotations
@@ -49,31 +49,32 @@ def _stats(d: dict) -> str:
     return f"min {d['min']:.1f}, p50 {d['p50']:.1f}, p99 {d['p99']:.1f}, max {d['max']:.1f}"
 
 
+def _dict_line(d: dict | None, fmt: str) -> str:
+    return ", ".join(f"{k} {'-' if v is None else format(v, fmt)}" for k, v in (d or {}).items())
+
+
 def run(args, out) -> int:
     import signal
 
     from codegen import api
+    from codegen.errors import VerdictError
 
     def handler(signum, frame):
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGTERM, handler)       # SIGTERM stops the run as Ctrl-C does
     design = api.load_design(args.design)
     shaper = None if args.shaper is None else args.shaper == "on"
-    try:
-        r = api.daq_run(design, backend=args.backend, target=args.target, scenario=args.scenario,
-                        duration_s=args.duration, amplitude=args.amplitude, shaper=shaper, priority=args.priority,
-                        cpu=args.cpu, load_ns=args.load_ns, device=args.device)
-    except KeyboardInterrupt:
-        from codegen.errors import VerdictError
-
-        raise VerdictError("daq run: interrupted; the loop wrote the actuator's zero code") from None
+    r = api.daq_run(design, backend=args.backend, target=args.target, scenario=args.scenario,
+                    duration_s=args.duration, amplitude=args.amplitude, shaper=shaper, priority=args.priority,
+                    cpu=args.cpu, load_ns=args.load_ns, device=args.device)
     if args.json:
         out(r)
     else:
         print(f"{design.name} {args.target} on {r['backend']}: {r['periods']} periods of {r['period_ns'] / 1e3:g} us "
               f"({r['scenario']}, shaper {'on' if r['shaper'] else 'off'}), {r['scheduler']}"
-              + (f" {r['priority']}" if r['priority'] else "") + (", memory locked" if r['memory_locked'] else ""))
+              + (f" {r['priority']}" if r['priority'] else "") + (", memory locked" if r['memory_locked'] else "")
+              + f", stopped by {r['stopped_by']}")
         print(f"  deadline misses   {r['deadline_misses']}")
         print(f"  latency (us)      {_stats(r['latency_us'])}")
         print(f"  compute (us)      {_stats(r['compute_us'])}")
@@ -83,8 +84,16 @@ def run(args, out) -> int:
         cl = r.get("closed_loop")
         if cl is not None:
             print(f"  closed loop       {'identical to' if cl['identical_to_simulate'] else 'DIFFERENT from'} "
-                  f"codegen simulate ({cl['steps']} steps)")
+                  f"codegen simulate --scenario {r['scenario']} --shaper {'on' if r['shaper'] else 'off'} "
+                  f"({cl['steps']} steps)")
+        je = r.get("jitter_effect")
+        if je is not None:
+            print(f"  measured delays on the model: {_dict_line(je['difference'], '+.4g')} (with minus without)")
         for note in r.get("notes", []):
             print(f"  note: {note}")
+    if r.get("interrupted") or r["stopped_by"] == "signal":
+        zero = " and wrote the actuator's zero code" if r["stopped_by"] == "signal" else ""
+        raise VerdictError(f"daq run: stopped by a signal after {r['periods']} periods; the loop printed its "
+                           f"timing{zero}")
     bad = r["mismatches"] != 0 or (r.get("closed_loop") is not None and not r["closed_loop"]["identical_to_simulate"])
     return 1 if bad else 0

@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from codegen.cbuild import _compiler_version, cache_dir
+from codegen.cbuild import cache_dir, compiler_version
 from codegen.errors import BuildError, ToolchainError
 
 __all__ = ["build_daq", "GOALS"]
@@ -25,7 +25,7 @@ GOALS = ("sim", "comedi", "library")
 
 def _key(files: dict[str, bytes], goal: str, cc: str) -> str:
     h = hashlib.sha256()
-    h.update(f"daq-build-1\0{goal}\0{_compiler_version(cc)}\0".encode())
+    h.update(f"daq-build-1\0{goal}\0{compiler_version(cc)}\0".encode())
     for name in sorted(files):
         h.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
     return h.hexdigest()[:32]

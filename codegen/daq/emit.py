@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 import re
 
+import numpy as np
+
 from codegen.design import Design
 from codegen.design.daq_section import DEVICE_PATTERN
 from codegen.emit.render import render_context, template_env
@@ -21,7 +23,8 @@ from codegen.numeric import FLOAT_TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
 from codegen.tables import controller_tables
 
-__all__ = ["DAQ_TARGETS", "DAQ_RUNTIME", "daq_context", "daq_files", "max_counts_per_period", "check_daq_target"]
+__all__ = ["DAQ_TARGETS", "DAQ_RUNTIME", "daq_context", "daq_files", "max_counts_per_period", "physical_max_speed",
+           "check_daq_target"]
 
 DAQ_TARGETS = FLOAT_TARGET_NAMES     # a target computer has an FPU: the float targets
 DAQ_RUNTIME = ("cg_daq.h", "cg_daq.c", "cg_daq_sim.c", "cg_daq_comedi.c")
@@ -34,23 +37,83 @@ def check_daq_target(target: str) -> None:
                          "(a target computer has a floating-point unit; the loop's reference is in measured units)")
 
 
+SPEED_MARGIN = 2.0          # the default limit is this many times the nominal plant's fastest speed (-)
+SPEED_RUN_S = 10.0          # s: the full-command runs last at most this long
+_speed_cache: dict[tuple, float] = {}
+
+
+class _FullCommand:
+    """A controller that commands the actuator's full limit in one direction, whatever it reads."""
+
+    def __init__(self, code: int, direction: int, command: float):
+        self._code, self.direction, self.command, self.status = code, direction, command, 0
+
+    def reset(self, reference, raw) -> None:
+        pass
+
+    def set_shaper(self, enabled) -> None:
+        pass
+
+    def step(self, reference, raw) -> int:
+        return self._code
+
+
+def physical_max_speed(design: Design) -> float:
+    """The fastest the measured output can move (its unit/s; for an ``encoder_speed`` sensor its largest
+    speed), the default of ``[daq] max_speed``.
+
+    :data:`SPEED_MARGIN` times the fastest the nominal nonlinear plant moves under the actuator's full command
+    (the controller's limit) from rest at one end of the measured range towards the other, until it leaves the
+    range or for :data:`SPEED_RUN_S` (for a speed sensor: the largest speed reached), both directions; when the
+    measured output is not a state the runs start at 0. Deterministic (the same design gives the same limit).
+    """
+    key = (design.sha256, design.name)
+    if key in _speed_cache:
+        return _speed_cache[key]
+    from firmware_sim.harness import simulate
+    from firmware_sim.scenarios import make_scenario
+
+    act = design.actuator
+    T = design.sampling.control_period_s
+    lo, hi = design.limits.measured_range
+    sc = make_scenario("step", period_s=T, duration_s=SPEED_RUN_S, amplitude_m=0.0)
+    fastest = 0.0
+    for sign, start in ((1, lo), (-1, hi)):
+        magnitude = int(round(act.limit * act.codes_per_unit))
+        if act.kind == "pwm" and act.sign_bit:
+            ctl = _FullCommand(magnitude, 0 if sign > 0 else 1, sign * act.limit)
+        else:
+            ctl = _FullCommand(min(max(act.zero_code + sign * magnitude, 0), act.max_code), 0, sign * act.limit)
+        try:
+            run = simulate(design, ctl, sc, initial_x_m=start if design.sensor.kind == "encoder" else 0.0)
+        except ValueError:          # the measured output is not a state: start where the model rests
+            run = simulate(design, ctl, sc)
+        x = np.asarray(run.measured, dtype=float)
+        if design.sensor.kind == "encoder_speed":
+            fastest = max(fastest, float(np.max(np.abs(x))))
+            continue
+        outside = np.flatnonzero((x < lo) | (x > hi))
+        inside = x[: outside[0] + 1] if outside.size else x
+        if inside.size > 1:
+            fastest = max(fastest, float(np.max(np.abs(np.diff(inside)))) / T)
+    limit = SPEED_MARGIN * fastest
+    _speed_cache[key] = limit
+    return limit
+
+
 def max_counts_per_period(design: Design) -> int:
     """The largest counter change one period can physically bring (counts; the jump check's limit).
 
-    ``[daq] max_speed`` (measured units per second) times the period over the measured units per
-    count, rounded up. Default: the whole measured range in one period for a position encoder, the
-    largest speed of the measured range for an ``encoder_speed`` sensor. Capped at half the
-    counter's modulus (beyond it the unwrap cannot tell the direction). 0 for an ADC sensor.
+    ``[daq] max_speed`` (default :func:`physical_max_speed`) times the period over the measured units per count,
+    rounded up, at least 1 and at most half the counter's modulus less one (beyond that the unwrap cannot tell
+    the direction). 0 for an ADC sensor (no counter).
     """
     sen = design.sensor
     if sen.kind == "adc":
         return 0
     T = design.sampling.control_period_s
-    lo, hi = design.limits.measured_range
-    speed = design.daq.max_speed
-    if speed is None:
-        speed = (hi - lo) / T if sen.kind == "encoder" else max(abs(lo), abs(hi))
-    counts = math.ceil(speed * T / sen.units_per_count)
+    speed = design.daq.max_speed if design.daq.max_speed is not None else physical_max_speed(design)
+    counts = math.ceil(speed * T / sen.units_per_count) if math.isfinite(speed) else 1 << 62
     return int(min(max(counts, 1), (1 << (sen.counter_bits - 1)) - 1))
 
 

@@ -18,23 +18,27 @@ import numpy as np
 from codegen.errors import VerdictError
 
 __all__ = ["RECORD_DTYPE", "HEADER_DTYPE", "SHM_DTYPE", "VERSION", "Record", "read_record", "check_layout",
-           "CTL_SHAPER", "CTL_STOP", "STATUS_ENCODER_JUMP", "STATUS_LATE", "STATUS_STOPPED",
-           "SIM_RESET", "SIM_STEP", "SIM_STOP"]
+           "CTL_SHAPER", "CTL_STOP", "STATUS_ENCODER_JUMP", "STATUS_LATE", "SIM_RESET", "SIM_STEP", "SIM_STOP",
+           "MAX_RECORD_PERIODS"]
 
 VERSION = 1
 CTL_SHAPER, CTL_STOP = 0x01, 0x02
-STATUS_ENCODER_JUMP, STATUS_LATE, STATUS_STOPPED = 0x01, 0x02, 0x04
+STATUS_ENCODER_JUMP, STATUS_LATE = 0x01, 0x02
+MAX_RECORD_PERIODS = 10_000_000      # CG_DAQ_MAX_RECORD in cg_daq.c
 SIM_RESET, SIM_STEP, SIM_STOP = 1, 2, 3
 
 RECORD_DTYPE = np.dtype([("reference", "<f8"), ("command", "<f8"), ("analog_in", "<f8"), ("deadline_ns", "<i8"),
+                         ("wake_ns", "<i8"), ("end_ns", "<i8"),
                          ("raw", "<u4"), ("control", "<u4"), ("code", "<u4"), ("direction", "<u4"),
                          ("status", "<u4"), ("daq_status", "<u4"), ("latency_ns", "<u4"), ("compute_ns", "<u4"),
                          ("io_ns", "<u4"), ("reserved", "<u4")])
 HEADER_DTYPE = np.dtype([("magic", "S8"), ("version", "<u4"), ("record_bytes", "<u4"), ("period_ns", "<u8"),
-                         ("periods", "<u8"), ("reset_reference", "<f8"), ("reset_raw", "<u4"), ("reserved", "<u4")])
+                         ("periods", "<u8"), ("t0_ns", "<i8"), ("reset_reference", "<f8"), ("reset_raw", "<u4"),
+                         ("reserved", "<u4")])
 SHM_DTYPE = np.dtype([("magic", "S8"), ("version", "<u4"), ("kind", "<u4"), ("seq", "<u8"), ("reference", "<f8"),
                       ("analog_in", "<f8"), ("raw", "<u4"), ("control", "<u4"), ("command", "<f8"), ("code", "<u4"),
-                      ("direction", "<u4"), ("status", "<u4"), ("daq_status", "<u4"), ("ack_seq", "<u8")])
+                      ("direction", "<u4"), ("status", "<u4"), ("daq_status", "<u4"), ("ack_seq", "<u8"),
+                      ("stop_code", "<u4"), ("stop_direction", "<u4")])
 
 
 def _layout_of(dtype: np.dtype) -> dict[str, int]:
@@ -66,6 +70,8 @@ class Record:
     Attributes
     ----------
     period_ns : int
+    t0_ns : int
+        The first deadline (CLOCK_MONOTONIC, ns); the periods' times are since it.
     reset_reference : float
         The reference the controller was reset with (measured units).
     reset_raw : int
@@ -75,6 +81,7 @@ class Record:
     """
 
     period_ns: int
+    t0_ns: int
     reset_reference: float
     reset_raw: int
     periods: np.ndarray
@@ -92,4 +99,4 @@ def read_record(path: Path) -> Record:
         raise VerdictError(f"daq record {path}: got a file that is not a version {VERSION} cg_daq record of "
                            f"{n} periods")
     periods = np.frombuffer(data, RECORD_DTYPE, count=n, offset=HEADER_DTYPE.itemsize).copy()
-    return Record(int(h["period_ns"]), float(h["reset_reference"]), int(h["reset_raw"]), periods)
+    return Record(int(h["period_ns"]), int(h["t0_ns"]), float(h["reset_reference"]), int(h["reset_raw"]), periods)

@@ -11,6 +11,7 @@ record is replayed the same way (there is no model run to compare with: the plan
 from __future__ import annotations
 
 import math
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -22,23 +23,49 @@ from codegen.daq.emit import daq_context, daq_files
 from codegen.daq.record import check_layout, read_record
 from codegen.daq.replay import replay_record
 from codegen.design import Design
-from codegen.errors import BuildError, VerdictError
+from codegen.errors import VerdictError
 
 __all__ = ["run_daq", "BACKENDS"]
 
 BACKENDS = ("sim", "comedi")
 
 
-def _delay(summary: dict, period_s: float) -> dict:
-    """What the loop's measured timing would do to a hardware loop (the simulator cannot see it).
+def _delay(record, period_s: float) -> dict:
+    """Each period's command was written ``end_ns - deadline_ns`` after its deadline (the wake-up latency, the
+    driver's read, the step and its write): a pure delay of the loop, a phase of d * w at w rad/s."""
+    d_us = (record.periods["end_ns"] - record.periods["deadline_ns"]) * 1e-3
+    if d_us.size == 0:
+        return {"p50_us": None, "p99_us": None, "worst_us": None, "worst_fraction_of_period": None,
+                "phase_lag_deg_per_rad_s": None}
+    worst = float(d_us.max())
+    return {"p50_us": float(np.percentile(d_us, 50)), "p99_us": float(np.percentile(d_us, 99)), "worst_us": worst,
+            "worst_fraction_of_period": worst * 1e-6 / period_s, "phase_lag_deg_per_rad_s": math.degrees(worst * 1e-6)}
 
-    The model applies each command at its sample instant; on hardware it acts after the wake-up
-    latency, the driver's read and the step: a pure delay d, a phase lag of d * w at w rad/s.
-    """
-    worst_us = summary["latency_us"]["max"] + summary["compute_us"]["max"]
-    typical_us = summary["latency_us"]["p99"] + summary["compute_us"]["p99"]
-    return {"worst_us": worst_us, "p99_us": typical_us, "worst_fraction_of_period": worst_us * 1e-6 / period_s,
-            "phase_lag_deg_per_rad_s": math.degrees(worst_us * 1e-6)}
+
+SCALAR_METRICS = ("settling_time_s", "overshoot_pct", "max_abs_u", "rms_vibration_accel")
+
+
+def jitter_effect(design: Design, target: str, sc, shaper: bool, record) -> dict | None:
+    """The model's closed loop with every command acting when the run wrote it (its recorded delay after the
+    deadline, at a tenth of a period's resolution) against the same loop with no delay: what the measured
+    timing does to the metrics. None when the record does not cover the scenario (a stopped run)."""
+    from codegen.reference import reference_for
+    from firmware_sim.harness import simulate
+
+    p = record.periods
+    if p.size != sc.n_steps:
+        return None
+    delays = (p["end_ns"] - p["deadline_ns"]) * 1e-9
+    late = simulate(design, reference_for(design, target), sc, shaper=shaper, input_delays_s=delays)
+    prompt = simulate(design, reference_for(design, target), sc, shaper=shaper, input_delays_s=np.zeros(sc.n_steps))
+
+    def pick(m: dict) -> dict:
+        return {k: (None if m.get(k) is None else float(m[k])) for k in SCALAR_METRICS}
+
+    a, b = pick(late.metrics), pick(prompt.metrics)
+    diff = {k: (None if a[k] is None or b[k] is None else a[k] - b[k]) for k in SCALAR_METRICS}
+    return {"with_measured_delays": a, "without_delay": b, "difference": diff,
+            "resolution_s": sc.period_s / 10, "model": "the design's nonlinear plant and the Python reference"}
 
 
 def _scenario(design: Design, name: str, duration_s: float | None, amplitude: float | None):
@@ -60,9 +87,11 @@ def _sim(design: Design, target: str, files, ctx, sc, shaper: bool, **kw) -> dic
     out = dict(run.summary)
     rep = replay_record(design, target, run.record)
     out.update(mismatches=rep.mismatches, replayed=rep.periods, first_mismatch=rep.first_mismatch,
-               notes=run.notes, delay=_delay(run.summary, design.sampling.control_period_s))
+               notes=run.notes, delay=_delay(run.record, design.sampling.control_period_s),
+               interrupted=run.interrupted)
     if run.result is None:
         out["closed_loop"] = None
+        out["jitter_effect"] = None
         out["stop_code"] = run.stopped_code
         return out
     ref = simulate(design, reference_for(design, target), sc, shaper=shaper)
@@ -71,6 +100,7 @@ def _sim(design: Design, target: str, files, ctx, sc, shaper: bool, **kw) -> dic
                           "code_mismatches": cmp.code_mismatches, "state_mismatches": cmp.state_mismatches,
                           "metrics": dict(run.result.metrics), "simulate_metrics": dict(ref.metrics),
                           "metrics_equal": run.result.metrics == ref.metrics}
+    out["jitter_effect"] = jitter_effect(design, target, sc, shaper, run.record)
     return out
 
 
@@ -94,21 +124,45 @@ def _comedi(design: Design, target: str, files, ctx, sc, shaper: bool, *, priori
             args += ["--cpu", str(cpu)]
         if load_ns:
             args += ["--load-ns", str(load_ns)]
-        timeout = sc.n_steps * sc.period_s + 60.0
-        p = subprocess.run(args, capture_output=True, text=True, timeout=timeout)
-        notes = [line for line in p.stderr.splitlines() if line.strip()]
-        if p.returncode == 2:
-            line = notes[-1] if notes else "the loop refused to start"
-            raise BuildError(line.removeprefix("daq: "))
-        if p.returncode != 0 or not p.stdout.strip():
-            raise VerdictError(f"daq: the real-time loop exited with status {p.returncode}"
-                               + (f": {notes[-1]}" if notes else ""))
-        out = json.loads(p.stdout.strip().splitlines()[-1])
+        out_text, notes, interrupted = _run_loop(args, sc.n_steps * sc.period_s + 30.0)
+        out = json.loads(out_text.strip().splitlines()[-1])
         record = read_record(rec_path)
     rep = replay_record(design, target, record)
     out.update(mismatches=rep.mismatches, replayed=rep.periods, first_mismatch=rep.first_mismatch, notes=notes,
-               delay=_delay(out, design.sampling.control_period_s), closed_loop=None)
+               delay=_delay(record, design.sampling.control_period_s), closed_loop=None, interrupted=interrupted,
+               jitter_effect=jitter_effect(design, target, sc, shaper, record))
     return out
+
+
+def _run_loop(args: list[str], wall_s: float) -> tuple[str, list[str], bool]:
+    """Run the loop program; on Ctrl-C (or SIGTERM as KeyboardInterrupt) or past ``wall_s`` seconds, stop it as
+    its own signal handler expects (SIGTERM: it writes the actuator's zero code and prints its summary), and only
+    if it does not end within 10 s more, kill it. (stdout, stderr lines, interrupted)."""
+    from codegen.daq.sim import loop_failed
+
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    interrupted = False
+    try:
+        try:
+            out, err = proc.communicate(timeout=wall_s)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=10.0)
+            raise VerdictError(f"daq: the loop ran past its {wall_s:g} s and was stopped (it wrote the actuator's "
+                               "zero code)") from None
+        except KeyboardInterrupt:
+            interrupted = True
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise VerdictError("daq: the loop did not stop within 10 s of SIGTERM and was killed: the actuator's zero "
+                           "code may not have been written") from None
+    notes = [line for line in err.splitlines() if line.strip()]
+    loop_failed(proc.returncode, out, notes)
+    return out, notes, interrupted
 
 
 def run_daq(design: Design, *, backend: str = "sim", target: str = "float64", scenario: str = "square",

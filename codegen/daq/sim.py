@@ -25,14 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.daq.record import (SHM_DTYPE, SIM_RESET, SIM_STEP, SIM_STOP, STATUS_STOPPED, VERSION, CTL_SHAPER,
-                                check_layout, read_record)
+from codegen.daq.record import CTL_SHAPER, SHM_DTYPE, SIM_RESET, SIM_STEP, SIM_STOP, VERSION, check_layout, read_record
 from codegen.daq.record import Record
 from codegen.design import Design
-from codegen.errors import VerdictError
+from codegen.errors import BuildError, VerdictError
 from firmware_sim.harness import SimResult
 
-__all__ = ["DaqRun", "run_sim", "LoopStopped", "ANSWER_TIMEOUT_S"]
+__all__ = ["DaqRun", "run_sim", "LoopStopped", "ANSWER_TIMEOUT_S", "loop_failed"]
 
 ANSWER_TIMEOUT_S = 10.0      # s: the loop answers a sample within a period; this is a dead loop
 
@@ -60,10 +59,12 @@ class _LoopController:
     """
 
     _F = {name: _field(name) for name in ("kind", "seq", "reference", "raw", "control", "command", "code",
-                                          "direction", "status", "daq_status", "ack_seq")}
+                                          "direction", "status", "daq_status", "ack_seq", "stop_code")}
 
-    def __init__(self, mm: mmap.mmap, to_loop: int, from_loop: int):
+    def __init__(self, mm: mmap.mmap, to_loop: int, from_loop: int, raw_fault: tuple[int, int] | None = None):
         self._mm = mm
+        self._fault = raw_fault
+        self._steps = 0
         self._to, self._from = to_loop, from_loop
         self._seq = 0
         self._control = CTL_SHAPER            # the C's init enables the shaper
@@ -87,18 +88,21 @@ class _LoopController:
         self._put("reference", reference)
         self._put("raw", raw)
         self._put("control", self._control)
-        os.write(self._to, b"s")
+        try:
+            os.write(self._to, b"s")
+        except OSError:                     # the loop is gone (EPIPE): it stopped or never started
+            raise LoopStopped(self.last_code) from None
         self._await()
 
     def _await(self) -> None:
         ready, _, _ = select.select([self._from], [], [], ANSWER_TIMEOUT_S)
         if not ready:
             raise VerdictError(f"daq: the real-time loop did not answer sample {self._seq} in {ANSWER_TIMEOUT_S:g} s")
-        if not os.read(self._from, 1):
-            raise LoopStopped(self.last_code)
-        if self._get("daq_status") & STATUS_STOPPED:
-            self.last_code = self._get("code")
-            raise LoopStopped(self.last_code)
+        b = os.read(self._from, 1)
+        if not b:                           # the loop exited without its stop message
+            raise LoopStopped(None)
+        if b == b"z":                       # the loop stopped: its zero code is in the stop fields
+            raise LoopStopped(self._get("stop_code"))
         if self._get("ack_seq") != self._seq:
             raise VerdictError(f"daq: the loop answered message {self._get('ack_seq')}, expected {self._seq}")
 
@@ -109,6 +113,9 @@ class _LoopController:
         self._control = CTL_SHAPER if enabled else 0
 
     def step(self, reference: float, raw: int) -> int:
+        if self._fault is not None and self._steps == self._fault[0]:
+            raw = (raw + self._fault[1]) & 0xFFFFFFFF
+        self._steps += 1
         self._send(SIM_STEP, reference, raw)
         self.command = self._get("command")
         self.direction = self._get("direction")
@@ -117,12 +124,8 @@ class _LoopController:
         return self.last_code
 
     def stop(self) -> None:
-        """Tell the loop the scenario is over and wait for its answer (its stop may overwrite that answer
-        with the zero-code message at once: the same end)."""
-        try:
-            self._send(SIM_STOP, 0.0, 0)
-        except LoopStopped:
-            pass
+        """Tell the loop the scenario is over and wait for its answer."""
+        self._send(SIM_STOP, 0.0, 0)
 
 
 @dataclass
@@ -142,6 +145,8 @@ class DaqRun:
         The actuator code the loop's stop wrote (its zero code), when it stopped before the scenario ended.
     notes : list of str
         The loop's lines on stderr (a scheduler or memory lock not permitted).
+    interrupted : bool
+        This process got SIGINT (or SIGTERM as KeyboardInterrupt) and stopped the loop with SIGINT.
     """
 
     summary: dict
@@ -149,6 +154,7 @@ class DaqRun:
     result: SimResult | None
     stopped_code: int | None = None
     notes: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
 
 def _shm_folder() -> str | None:
@@ -164,11 +170,13 @@ def _new_shm(path: Path) -> None:
 
 def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: bool = True,
             priority: int | None = None, cpu: int | None = None, load_ns: int = 0,
-            signal_after_s: float | None = None) -> DaqRun:
+            signal_after_s: float | None = None, raw_fault: tuple[int, int] | None = None) -> DaqRun:
     """Run ``scenario`` with the compiled sim-backend loop ``program`` driving the nonlinear plant.
 
     ``priority``/``cpu`` override ``[daq]``; ``load_ns`` adds busy time to every period (a period the
-    machine cannot hold); ``signal_after_s`` sends the loop SIGTERM after that many seconds (the stop path).
+    machine cannot hold); ``signal_after_s`` sends the loop SIGTERM after that many seconds (the stop path);
+    ``raw_fault = (k, counts)`` adds ``counts`` to the sensor reading the loop gets at step ``k`` only (fault
+    injection: an encoder glitch, which the loop's jump check must report).
     """
     from firmware_sim.harness import simulate
 
@@ -197,18 +205,26 @@ def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: boo
         if signal_after_s is not None:
             timer = threading.Timer(signal_after_s, proc.send_signal, (signal.SIGTERM,))
             timer.start()
-        result, stopped = None, None
+        result, stopped, interrupted = None, None, False
         try:
             with open(shm_path, "r+b") as f, mmap.mmap(f.fileno(), SHM_DTYPE.itemsize) as mm:
-                ctl = _LoopController(mm, sample_w, out_r)
+                ctl = _LoopController(mm, sample_w, out_r, raw_fault)
                 try:
                     result = simulate(design, ctl, scenario, shaper=shaper)
                     ctl.stop()
                 except LoopStopped as exc:
                     stopped = exc
                 except KeyboardInterrupt:
-                    proc.send_signal(signal.SIGINT)
-                    raise
+                    # stop the loop as a signal to it would (it writes the zero code and its summary)
+                    interrupted = True
+                    if proc.poll() is None:
+                        proc.send_signal(signal.SIGINT)
+                    stopped = LoopStopped(ctl.last_code)
+                    try:
+                        ctl._await()
+                    except (LoopStopped, VerdictError, OSError) as exc:
+                        if isinstance(exc, LoopStopped):
+                            stopped = exc
         finally:
             if timer is not None:
                 timer.cancel()
@@ -220,10 +236,18 @@ def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: boo
                 out, err = proc.communicate()
             os.close(out_r)
         notes = [line for line in err.splitlines() if line.strip()]
-        if proc.returncode != 0 or not out.strip():
-            raise VerdictError(f"daq: the real-time loop exited with status {proc.returncode}"
-                               + (f": {notes[-1]}" if notes else ""))
+        loop_failed(proc.returncode, out, notes)
         summary = json.loads(out.strip().splitlines()[-1])
         record = read_record(rec_path)
     return DaqRun(summary=summary, record=record, result=result,
-                  stopped_code=None if stopped is None else stopped.code, notes=notes)
+                  stopped_code=None if stopped is None else stopped.code, notes=notes, interrupted=interrupted)
+
+
+def loop_failed(returncode: int, out: str, notes: list[str]) -> None:
+    """Raise for a loop that refused to start (exit 2: :class:`BuildError` with its line, a field of the design
+    or an option) or failed during its run (:class:`VerdictError`); nothing for a loop that printed its summary."""
+    line = notes[-1].removeprefix("daq: ") if notes else ""
+    if returncode == 2:
+        raise BuildError(line or "the real-time loop refused to start")
+    if returncode != 0 or not out.strip():
+        raise VerdictError(f"the real-time loop exited with status {returncode}" + (f": {line}" if line else ""))

@@ -6,11 +6,11 @@ defaults. Fields::
     [daq]
     priority = 80                 # SCHED_FIFO priority of the loop, 1..99 (taken when permitted)
     cpu = -1                      # CPU the loop is pinned to; -1: not pinned
-    max_speed = 2.0               # measured units per second (a speed for an encoder_speed sensor:
-                                  # measured units per second of change): the fastest the measured
-                                  # output can move; a counter reading that moves farther in one period
-                                  # sets CG_DAQ_STATUS_ENCODER_JUMP. Default: the whole measured range in
-                                  # one control period (encoder), the largest |measured_range| (encoder_speed)
+    max_speed = 2.0               # measured units per second (for an encoder_speed sensor, whose measured
+                                  # output is a speed: its largest): the fastest the measured output can
+                                  # move; a counter reading that moves farther in one period sets
+                                  # CG_DAQ_STATUS_ENCODER_JUMP. Default: twice the fastest the nominal plant
+                                  # moves under the full command (codegen.daq.emit.physical_max_speed)
 
     [daq.comedi]                  # the comedi backend (libcomedi): the card's subdevices and channels
     device = "/dev/comedi0"       # the comedi device file
@@ -34,6 +34,7 @@ __all__ = ["DaqSpec", "ComediSpec", "ComediChannel", "parse_daq", "DEVICE_PATTER
 DEVICE_PATTERN = r"/(?!.*\.\.)[A-Za-z0-9_./-]{1,63}"
 MAX_SUBDEVICE = 255
 MAX_CHANNEL = 65535
+MAX_CPU = 1023          # CG_DAQ_MAX_CPU in templates/daq/cg_daq.h (a cpu_set_t's 1024 CPUs)
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def parse_daq(r: Reader | None, measured_unit: str) -> DaqSpec:
         return DaqSpec()
     d = DaqSpec()
     priority = r.integer("priority", ge=1, le=99, default=d.priority)
-    cpu = r.integer("cpu", ge=-1, le=4095, default=d.cpu)
+    cpu = r.integer("cpu", ge=-1, le=MAX_CPU, default=d.cpu)
     max_speed = r.number("max_speed", unit=f"{measured_unit}/s", gt=0.0, le=1e9, default=None)
     comedi = d.comedi
     c = r.section("comedi", required=False)

@@ -23,8 +23,8 @@
 #endif
 
 #define CG_DAQ_MAX_PERIODS 100000000ull /* 1e8 periods: a day at 1 kHz */
-#define CG_DAQ_MAX_RECORD 10000000ull   /* periods a record holds: 640 MB */
-#define CG_DAQ_DEFAULT_RECORD 600000ull /* default capacity: 10 min at 1 kHz (38 MB) */
+#define CG_DAQ_MAX_RECORD 10000000ull   /* periods a record holds: 880 MB */
+#define CG_DAQ_DEFAULT_RECORD 600000ull /* default capacity: 10 min at 1 kHz (53 MB) */
 
 /* --------------------------------------------------------------- timing histogram
  * Log-linear buckets of nanoseconds: exact below 2048 ns, then 1024 buckets per octave, so a
@@ -103,6 +103,8 @@ static volatile sig_atomic_t g_signal = 0;
 
 static void on_signal(int sig) { g_signal = sig; }
 
+int cg_daq_stop_requested(void) { return g_signal != 0; }
+
 static int64_t now_ns(void)
 {
     struct timespec ts;
@@ -142,7 +144,8 @@ static void usage(FILE *f, const char *prog)
             "usage: %s [--periods N] [--priority P] [--cpu N] [--record FILE] [--record-periods N]\n"
             "          [--load-ns N] [--no-shaper] [--device PATH] [--reference FILE]\n"
             "          [--shm FILE --fd-in N --fd-out N] [--layout]\n"
-            "  --periods N        control periods to run (default 0: until SIGINT or SIGTERM)\n"
+            "  --periods N        control periods of wall time to run, missed ones included (default 0: until\n"
+            "                     SIGINT or SIGTERM; sim: until the simulator stops)\n"
             "  --priority P       SCHED_FIFO priority 1..99 (default the design's); 0: the default scheduler\n"
             "  --cpu N            pin the loop to CPU N (default the design's; -1: not pinned)\n"
             "  --record FILE      write every period's inputs, outputs and timing (see cg_daq.h)\n"
@@ -159,23 +162,26 @@ static void usage(FILE *f, const char *prog)
 static void print_layout(void)
 {
     printf("{\"version\": %d, \"record\": {\"size\": %zu, \"reference\": %zu, \"command\": %zu, "
-           "\"analog_in\": %zu, \"deadline_ns\": %zu, \"raw\": %zu, \"control\": %zu, \"code\": %zu, "
+           "\"analog_in\": %zu, \"deadline_ns\": %zu, \"wake_ns\": %zu, \"end_ns\": %zu, \"raw\": %zu, \"control\": %zu, \"code\": %zu, "
            "\"direction\": %zu, \"status\": %zu, \"daq_status\": %zu, \"latency_ns\": %zu, \"compute_ns\": %zu, \"io_ns\": %zu}, "
            "\"header\": {\"size\": %zu, \"magic\": %zu, \"version\": %zu, \"record_bytes\": %zu, \"period_ns\": %zu, "
-           "\"periods\": %zu, \"reset_reference\": %zu, \"reset_raw\": %zu}, "
+           "\"periods\": %zu, \"t0_ns\": %zu, \"reset_reference\": %zu, \"reset_raw\": %zu}, "
            "\"shm\": {\"size\": %zu, \"magic\": %zu, \"version\": %zu, \"kind\": %zu, \"seq\": %zu, "
            "\"reference\": %zu, \"analog_in\": %zu, \"raw\": %zu, \"control\": %zu, \"command\": %zu, "
-           "\"code\": %zu, \"direction\": %zu, \"status\": %zu, \"daq_status\": %zu, \"ack_seq\": %zu}}\n",
+           "\"code\": %zu, \"direction\": %zu, \"status\": %zu, \"daq_status\": %zu, \"ack_seq\": %zu, "
+           "\"stop_code\": %zu, \"stop_direction\": %zu}}\n",
            CG_DAQ_VERSION, sizeof(cg_daq_record_t), offsetof(cg_daq_record_t, reference),
            offsetof(cg_daq_record_t, command), offsetof(cg_daq_record_t, analog_in),
-           offsetof(cg_daq_record_t, deadline_ns), offsetof(cg_daq_record_t, raw),
+           offsetof(cg_daq_record_t, deadline_ns), offsetof(cg_daq_record_t, wake_ns),
+           offsetof(cg_daq_record_t, end_ns), offsetof(cg_daq_record_t, raw),
            offsetof(cg_daq_record_t, control), offsetof(cg_daq_record_t, code),
            offsetof(cg_daq_record_t, direction), offsetof(cg_daq_record_t, status),
            offsetof(cg_daq_record_t, daq_status), offsetof(cg_daq_record_t, latency_ns),
            offsetof(cg_daq_record_t, compute_ns), offsetof(cg_daq_record_t, io_ns), sizeof(cg_daq_record_header_t),
            offsetof(cg_daq_record_header_t, magic), offsetof(cg_daq_record_header_t, version),
            offsetof(cg_daq_record_header_t, record_bytes), offsetof(cg_daq_record_header_t, period_ns),
-           offsetof(cg_daq_record_header_t, periods), offsetof(cg_daq_record_header_t, reset_reference),
+           offsetof(cg_daq_record_header_t, periods), offsetof(cg_daq_record_header_t, t0_ns),
+           offsetof(cg_daq_record_header_t, reset_reference),
            offsetof(cg_daq_record_header_t, reset_raw), sizeof(cg_daq_sim_shm_t),
            offsetof(cg_daq_sim_shm_t, magic), offsetof(cg_daq_sim_shm_t, version), offsetof(cg_daq_sim_shm_t, kind),
            offsetof(cg_daq_sim_shm_t, seq), offsetof(cg_daq_sim_shm_t, reference),
@@ -183,7 +189,8 @@ static void print_layout(void)
            offsetof(cg_daq_sim_shm_t, control), offsetof(cg_daq_sim_shm_t, command),
            offsetof(cg_daq_sim_shm_t, code), offsetof(cg_daq_sim_shm_t, direction),
            offsetof(cg_daq_sim_shm_t, status), offsetof(cg_daq_sim_shm_t, daq_status),
-           offsetof(cg_daq_sim_shm_t, ack_seq));
+           offsetof(cg_daq_sim_shm_t, ack_seq), offsetof(cg_daq_sim_shm_t, stop_code),
+           offsetof(cg_daq_sim_shm_t, stop_direction));
 }
 
 /* Options from argv; 0, or 2 with one line on stderr (1 for --help/--layout: exit 0 at once). */
@@ -231,8 +238,8 @@ static int parse_options(int argc, char **argv, const cg_daq_design_t *d, cg_daq
         } else if (strcmp(a, "--cpu") == 0) {
             if (strcmp(v, "-1") == 0) {
                 o->cpu = -1;
-            } else if (parse_u64(v, 0, CPU_SETSIZE - 1, &x) != 0) {
-                fprintf(stderr, "daq: --cpu: got %s, expected -1 or an integer 0..%d\n", v, CPU_SETSIZE - 1);
+            } else if (parse_u64(v, 0, CG_DAQ_MAX_CPU, &x) != 0) {
+                fprintf(stderr, "daq: --cpu: got %s, expected -1 or an integer 0..%d\n", v, CG_DAQ_MAX_CPU);
                 return 2;
             } else {
                 o->cpu = (int)x;
@@ -313,7 +320,7 @@ static void realtime_setup(const cg_daq_options_t *o, int *fifo, int *locked)
 }
 
 static int write_record(const char *path, const cg_daq_design_t *d, const cg_daq_record_t *rec, uint64_t n,
-                        const cg_daq_input_t *reset_in)
+                        const cg_daq_input_t *reset_in, int64_t t0)
 {
     cg_daq_record_header_t h;
     memset(&h, 0, sizeof h);
@@ -322,6 +329,7 @@ static int write_record(const char *path, const cg_daq_design_t *d, const cg_daq
     h.record_bytes = (uint32_t)sizeof(cg_daq_record_t);
     h.period_ns = d->period_ns;
     h.periods = n;
+    h.t0_ns = t0;
     h.reset_reference = reset_in->reference;
     h.reset_raw = reset_in->raw;
     FILE *f = fopen(path, "wb");
@@ -359,6 +367,13 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
         }
         memset(rec, 0, (size_t)o.record_capacity * sizeof *rec); /* touch every page before mlockall */
     }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN); /* a simulator gone: write() fails with EPIPE, the loop reports it */
     char err[256] = "";
     if (drv->open(drv, d, &o, err, sizeof err) != 0) {
         fprintf(stderr, "daq: %s\n", err);
@@ -367,33 +382,31 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
     }
     cg_daq_input_t in0;
     memset(&in0, 0, sizeof in0);
-    if (drv->initial(drv, &in0, err, sizeof err) != 0) {
+    int ir = drv->initial(drv, &in0, err, sizeof err);
+    if (ir < 0) {
         fprintf(stderr, "daq: %s\n", err);
         drv->close(drv);
         free(rec);
         return 2;
     }
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    signal(SIGPIPE, SIG_IGN); /* a simulator gone: write() fails with EPIPE, the loop reports it */
     int fifo = 0, locked = 0;
     realtime_setup(&o, &fifo, &locked);
 
-    c->reset(in0.reference, in0.raw);
     const int64_t T = (int64_t)d->period_ns;
     uint32_t last_raw = in0.raw;
     uint64_t k = 0, misses = 0, jumps = 0, recorded = 0;
     const char *stopped = "periods";
     int status = 0;
+    if (ir > 0) {
+        stopped = "signal"; /* before the first sample: nothing runs */
+    } else {
+        c->reset(in0.reference, in0.raw);
+    }
     int64_t t0 = now_ns() + T; /* the first deadline */
     int64_t dl = 0;            /* the next deadline, since t0 */
-    for (;;) {
-        if (o.periods != 0u && k >= o.periods) {
-            break;
+    while (ir == 0) {
+        if (o.periods != 0u && (uint64_t)(dl / T) >= o.periods) {
+            break; /* the run's wall time is up (missed deadlines count) */
         }
         if (g_signal != 0) {
             stopped = "signal";
@@ -407,7 +420,14 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
         int64_t wake = now_ns();
         cg_daq_input_t in;
         cg_daq_output_t out;
-        if (drv->read(drv, &in, err, sizeof err) != 0) {
+        memset(&in, 0, sizeof in);
+        in.period = (uint64_t)(dl / T);
+        int rr = drv->read(drv, &in, err, sizeof err);
+        if (rr > 0) {
+            stopped = "signal";
+            break;
+        }
+        if (rr < 0) {
             fprintf(stderr, "daq: %s\n", err);
             stopped = "error";
             status = 1;
@@ -455,6 +475,8 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
             r->command = out.command;
             r->analog_in = in.analog_in;
             r->deadline_ns = dl;
+            r->wake_ns = wake - t0;
+            r->end_ns = t_out - t0;
             r->raw = in.raw;
             r->control = in.control;
             r->code = out.code;
@@ -478,7 +500,7 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
         }
     }
     drv->close(drv); /* the actuator's zero code */
-    if (rec != NULL && write_record(o.record_path, d, rec, recorded, &in0) != 0 && status == 0) {
+    if (rec != NULL && write_record(o.record_path, d, rec, recorded, &in0, t0) != 0 && status == 0) {
         status = 1;
     }
     free(rec);

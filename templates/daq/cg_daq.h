@@ -32,7 +32,6 @@
 /* Bits of the loop's own status word (the controller's CG_STATUS_* bits are separate). */
 #define CG_DAQ_STATUS_ENCODER_JUMP 0x01u /* the counter moved farther in one period than the plant can */
 #define CG_DAQ_STATUS_LATE         0x02u /* this period ended after the next deadline (the record's) */
-#define CG_DAQ_STATUS_STOPPED      0x04u /* the loop stopped: the code is the actuator's zero code (sim) */
 
 /* Control bits that come with a sample. */
 #define CG_DAQ_CTL_SHAPER 0x01u /* drive the loop with the shaped reference */
@@ -42,6 +41,7 @@
 typedef struct {
     double reference;  /* the reference (measured units) */
     double analog_in;  /* the logged analog input (V); 0 when the backend has none */
+    uint64_t period;   /* set by the loop before read: this period's deadline index k (t0 + k T) */
     uint32_t raw;      /* the sensor reading: counter value or ADC code */
     uint32_t control;  /* CG_DAQ_CTL_* */
 } cg_daq_input_t;
@@ -74,15 +74,19 @@ typedef struct {
     int sensor_is_adc;            /* 1: the sensor is an analog input (comedi_sensor is an AI channel) */
 } cg_daq_design_t;
 
-/* The design's controller behind three calls (the generated <design>_daq.c wraps its typed functions). */
+/* The design's controller behind two calls (the generated <design>_daq.c wraps its typed functions). */
 typedef struct {
     void (*reset)(double reference, uint32_t raw);
     void (*step)(const cg_daq_input_t *in, cg_daq_output_t *out);
 } cg_daq_controller_t;
 
-/* Run options (command line, see cg_daq_usage in cg_daq.c). */
+/* The largest CPU --cpu and [daq] cpu accept. */
+#define CG_DAQ_MAX_CPU 1023
+
+/* Run options (command line, see usage() in cg_daq.c). */
 typedef struct {
-    uint64_t periods;          /* periods to run; 0: until SIGINT/SIGTERM (sim: until the simulator stops) */
+    uint64_t periods;          /* control periods of wall time to run (deadlines, missed ones included);
+                                  0: until SIGINT/SIGTERM (sim: until the simulator stops) */
     int priority;              /* SCHED_FIFO priority; 0: do not ask for SCHED_FIFO */
     int cpu;                   /* -1: not pinned */
     uint32_t load_ns;          /* extra busy time per period (a test aid: a period the machine cannot hold) */
@@ -97,7 +101,9 @@ typedef struct {
 
 /* The driver interface. Every function returns 0 on success; on failure it writes one line
  * (no newline) into err[n] and returns -1. read blocks until the period's inputs are there
- * (hardware: at once). close writes the actuator's zero code and releases the device. */
+ * (hardware: at once); a read that waits returns 1 when cg_daq_stop_requested() becomes true
+ * (a signal), and the loop stops. open writes the actuator's zero code once the channels are
+ * checked; close writes it again and releases the device. */
 typedef struct cg_daq_driver {
     const char *name;
     int (*open)(struct cg_daq_driver *d, const cg_daq_design_t *design, const cg_daq_options_t *opt,
@@ -112,12 +118,17 @@ typedef struct cg_daq_driver {
 /* The backend linked in (cg_daq_sim.c or cg_daq_comedi.c). */
 extern cg_daq_driver_t cg_daq_backend;
 
-/* One period of the record file, little-endian, 72 bytes (layout printed by --layout). */
+/* Nonzero once SIGINT or SIGTERM arrived (async-signal-safe to call from a backend's wait). */
+int cg_daq_stop_requested(void);
+
+/* One period of the record file, little-endian, 88 bytes (layout printed by --layout). */
 typedef struct {
     double reference;     /* input: the reference (measured units) */
     double command;       /* output: the command after its limit (plant-input units) */
     double analog_in;     /* input: the logged analog input (V) */
-    int64_t deadline_ns;  /* this period's deadline since the first one (a multiple of the period) */
+    int64_t deadline_ns;  /* this period's deadline since the first one, t0 (a multiple of the period) */
+    int64_t wake_ns;      /* when the loop woke for it, since t0 (CLOCK_MONOTONIC) */
+    int64_t end_ns;       /* when its output was written, since t0 */
     uint32_t raw;         /* input: the sensor reading */
     uint32_t control;     /* input: CG_DAQ_CTL_* */
     uint32_t code;        /* output: actuator code */
@@ -137,6 +148,7 @@ typedef struct {
     uint32_t record_bytes;   /* sizeof(cg_daq_record_t) */
     uint64_t period_ns;
     uint64_t periods;        /* records that follow */
+    int64_t t0_ns;           /* the first deadline, CLOCK_MONOTONIC (ns) */
     double reset_reference;  /* the reset's inputs (the initial reading) */
     uint32_t reset_raw;
     uint32_t reserved;
@@ -161,6 +173,8 @@ typedef struct {
     uint32_t status;     /* loop -> simulator */
     uint32_t daq_status; /* loop -> simulator */
     uint64_t ack_seq;    /* loop -> simulator: the message answered */
+    uint32_t stop_code;  /* loop -> simulator, at its stop: the actuator's zero code */
+    uint32_t stop_direction;
 } cg_daq_sim_shm_t;
 
 #define CG_DAQ_SIM_RESET 1u

@@ -11,8 +11,8 @@
  * channel is one line and exit status 2. The counter must already count the encoder (a
  * board-specific INSN_CONFIG at setup, e.g. quadrature mode): this backend only reads it.
  *
- * The reference comes from --reference FILE (float64 little-endian, one per period; the last one
- * holds after its end) or holds the position read at start.
+ * The reference comes from --reference FILE (float64 little-endian, one per period of wall time,
+ * missed periods included; the last one holds after its end) or holds 0.
  */
 #define _GNU_SOURCE
 #include "cg_daq.h"
@@ -30,7 +30,7 @@ typedef struct {
     const cg_daq_design_t *design;
     const cg_daq_options_t *opt;
     double *reference;
-    uint64_t n_reference, k;
+    uint64_t n_reference;
     double hold;
     comedi_range *ai_range;
     lsampl_t ai_maxdata;
@@ -120,12 +120,32 @@ static int load_reference(comedi_ctx_t *c, const char *path, char *err, size_t n
     return 0;
 }
 
+static int write_code(comedi_ctx_t *c, uint32_t code, char *err, size_t n);
+static int open_checked(comedi_ctx_t *c, const cg_daq_design_t *d, const cg_daq_options_t *o, char *err, size_t n);
+
+/* Open and check the card; on a failure release what was taken (nothing is written to the card). */
 static int comedi_open_backend(cg_daq_driver_t *drv, const cg_daq_design_t *d, const cg_daq_options_t *o, char *err,
                                size_t n)
 {
     comedi_ctx_t *c = &g_comedi;
-    memset(c, 0, sizeof *c);
     drv->ctx = c;
+    if (open_checked(c, d, o, err, n) != 0) {
+        if (c->dev != NULL) {
+            comedi_close(c->dev);
+            c->dev = NULL;
+        }
+        free(c->reference);
+        c->reference = NULL;
+        drv->ctx = NULL;
+        return -1;
+    }
+    /* the amplifier's input at zero before anything else runs */
+    return write_code(c, d->zero_code, err, n);
+}
+
+static int open_checked(comedi_ctx_t *c, const cg_daq_design_t *d, const cg_daq_options_t *o, char *err, size_t n)
+{
+    memset(c, 0, sizeof *c);
     c->design = d;
     c->opt = o;
     if (o->reference_path != NULL && load_reference(c, o->reference_path, err, n) != 0) {
@@ -142,6 +162,17 @@ static int comedi_open_backend(cg_daq_driver_t *drv, const cg_daq_design_t *d, c
     if (check_channel(c->dev, o->device, sensor_field, d->comedi_sensor, sensor_type, err, n) != 0 ||
         check_channel(c->dev, o->device, "analog_out", d->comedi_analog_out, COMEDI_SUBD_AO, err, n) != 0) {
         return -1;
+    }
+    if (!d->sensor_is_adc) {
+        /* the controller unwraps a counter of counter_bits: the card's must wrap at a multiple of 2^bits */
+        uint64_t modulus = (uint64_t)comedi_get_maxdata(c->dev, (unsigned)d->comedi_sensor[0],
+                                                        (unsigned)d->comedi_sensor[1]) + 1u;
+        uint64_t need = 1ull << d->counter_bits;
+        if (modulus % need != 0u) {
+            snprintf(err, n, "daq.comedi.counter: got a counter of %llu values, expected a multiple of 2^%u "
+                             "(sensor.counter_bits)", (unsigned long long)modulus, (unsigned)d->counter_bits);
+            return -1;
+        }
     }
     lsampl_t ao_max = comedi_get_maxdata(c->dev, (unsigned)d->comedi_analog_out[0], (unsigned)d->comedi_analog_out[1]);
     if (ao_max < d->max_code) {
@@ -203,10 +234,9 @@ static int comedi_read(cg_daq_driver_t *drv, cg_daq_input_t *in, char *err, size
     if (read_sensor(c, in, err, n) != 0) {
         return -1;
     }
-    if (c->k < c->n_reference) {
-        c->hold = c->reference[c->k];
+    if (c->n_reference != 0u) {
+        c->hold = c->reference[in->period < c->n_reference ? in->period : c->n_reference - 1u];
     }
-    c->k++;
     in->reference = c->hold;
     in->control = c->opt->shaper ? CG_DAQ_CTL_SHAPER : 0u;
     return 0;

@@ -64,6 +64,8 @@ static int sim_open(cg_daq_driver_t *drv, const cg_daq_design_t *design, const c
     if (memcmp((const void *)c->shm->magic, "CGDAQSHM", 8) != 0 || c->shm->version != CG_DAQ_VERSION) {
         snprintf(err, n, "--shm: got %s, expected a version %d cg_daq shared-memory file", o->shm_path,
                  CG_DAQ_VERSION);
+        munmap(p, sizeof(cg_daq_sim_shm_t));
+        c->shm = NULL;
         return -1;
     }
     c->fd_in = o->fd_in;
@@ -72,14 +74,18 @@ static int sim_open(cg_daq_driver_t *drv, const cg_daq_design_t *design, const c
     return 0;
 }
 
-/* Wait for the simulator's next message (one byte on the sample pipe). */
+/* Wait for the simulator's next message (one byte on the sample pipe): 0, 1 when a stop is
+ * requested (SIGINT, SIGTERM) while waiting, -1 with err. */
 static int sim_wait(sim_ctx_t *c, char *err, size_t n)
 {
     struct pollfd p = {c->fd_in, POLLIN, 0};
     for (;;) {
+        if (cg_daq_stop_requested()) {
+            return 1;
+        }
         int r = poll(&p, 1, CG_DAQ_SIM_TIMEOUT_MS);
         if (r < 0 && errno == EINTR) {
-            continue; /* a signal: the loop stops after this period */
+            continue; /* a signal: the head of this loop decides */
         }
         if (r < 0) {
             snprintf(err, n, "sim backend: poll on the sample pipe failed (%s)", strerror(errno));
@@ -114,7 +120,7 @@ static int sim_answer(sim_ctx_t *c, char *err, size_t n)
 {
     c->shm->ack_seq = c->seq;
     __atomic_thread_fence(__ATOMIC_SEQ_CST);
-    char b = 'o';
+    const char b = 'o';
     for (;;) {
         ssize_t w = write(c->fd_out, &b, 1);
         if (w == 1) {
@@ -142,8 +148,9 @@ static void sim_input(sim_ctx_t *c, cg_daq_input_t *in)
 static int sim_initial(cg_daq_driver_t *drv, cg_daq_input_t *in, char *err, size_t n)
 {
     sim_ctx_t *c = drv->ctx;
-    if (sim_wait(c, err, n) != 0) {
-        return -1;
+    int w = sim_wait(c, err, n);
+    if (w != 0) {
+        return w;
     }
     if (c->shm->kind != CG_DAQ_SIM_RESET) {
         snprintf(err, n, "sim backend: got message kind %u first, expected the reset (%u)", c->shm->kind,
@@ -157,8 +164,9 @@ static int sim_initial(cg_daq_driver_t *drv, cg_daq_input_t *in, char *err, size
 static int sim_read(cg_daq_driver_t *drv, cg_daq_input_t *in, char *err, size_t n)
 {
     sim_ctx_t *c = drv->ctx;
-    if (sim_wait(c, err, n) != 0) {
-        return -1;
+    int w = sim_wait(c, err, n);
+    if (w != 0) {
+        return w;
     }
     if (c->shm->kind != CG_DAQ_SIM_STEP && c->shm->kind != CG_DAQ_SIM_STOP) {
         snprintf(err, n, "sim backend: got message kind %u, expected a step (%u) or the stop (%u)", c->shm->kind,
@@ -183,20 +191,16 @@ static int sim_write(cg_daq_driver_t *drv, const cg_daq_output_t *out, char *err
     return sim_answer(c, err, n);
 }
 
-/* The last message: the actuator's zero code with CG_DAQ_STATUS_STOPPED, whatever the simulator
- * waits for (it answers the message it sent last, or the next). */
+/* The last message: the actuator's zero code in the stop fields (the answer's fields stay as they
+ * are, the simulator may still be reading them) and the byte 'z', whatever the simulator waits for. */
 static void sim_close(cg_daq_driver_t *drv)
 {
     sim_ctx_t *c = drv->ctx;
     if (c != NULL && c->shm != NULL) {
-        c->shm->command = 0.0;
-        c->shm->code = c->design->zero_code;
-        c->shm->direction = c->design->zero_direction;
-        c->shm->status = 0u;
-        c->shm->daq_status = CG_DAQ_STATUS_STOPPED;
-        c->shm->ack_seq = c->seq + 1u;
+        c->shm->stop_code = c->design->zero_code;
+        c->shm->stop_direction = c->design->zero_direction;
         __atomic_thread_fence(__ATOMIC_SEQ_CST);
-        char b = 'z';
+        const char b = 'z';
         ssize_t w;
         do {
             w = write(c->fd_out, &b, 1);

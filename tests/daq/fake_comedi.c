@@ -1,7 +1,8 @@
 /*
  * fake_comedi.c - a stand-in for libcomedi in the tests (linked instead of -lcomedi): a card
  * with subdevice 0 an analog input (4 channels, 16 bits, one range -10..10 V), 1 an analog
- * output (2 channels, FAKE_AO_BITS bits, default 16), 2 a counter (1 channel, 32 bits).
+ * output (2 channels, FAKE_AO_BITS bits, default 16), 2 a counter (1 channel, FAKE_COUNTER_BITS bits,
+ * default 32).
  * Only the device file FAKE_DEVICE (default /dev/fake-comedi0) opens.
  * The counter reads FAKE_COUNT (default 0) plus FAKE_JUMP counts from read number FAKE_JUMP_AT
  * on (default never). At comedi_close the number of AO writes and the last code written go
@@ -80,7 +81,11 @@ lsampl_t comedi_get_maxdata(comedi_t *it, unsigned int sub, unsigned int chan)
         long bits = env_long("FAKE_AO_BITS", 16);
         return (lsampl_t)((1ul << bits) - 1u);
     }
-    return sub == 0 ? 65535u : 0xFFFFFFFFu;
+    if (sub == 2) {
+        long bits = env_long("FAKE_COUNTER_BITS", 32);
+        return bits >= 32 ? 0xFFFFFFFFu : (lsampl_t)((1ul << bits) - 1u);
+    }
+    return 65535u;
 }
 
 int comedi_get_n_ranges(comedi_t *it, unsigned int sub, unsigned int chan)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import subprocess
 from importlib import resources
 
+import numpy as np
+
 import pytest
 
 import codegen
@@ -91,14 +93,41 @@ def test_bad_daq_fields_name_the_field(extra, line):
     assert any(p.line().startswith(line) for p in e.value.problems), [p.line() for p in e.value.problems]
 
 
-def test_the_encoder_limit_follows_max_speed_and_defaults_to_the_measured_range():
-    d = codegen.load_design()                       # 5 um per count, 1 ms, measured range 1.2 m
-    assert max_counts_per_period(d) == 32767        # the whole range in a period: capped at the unwrap's limit
-    fast = codegen.design_from_text(_text() + "\n[daq]\nmax_speed = 2.0\n")
-    assert max_counts_per_period(fast) == 400       # 2 m/s * 1 ms / 5 um
-    motor = codegen.load_design("builtin:dc_motor_speed")
-    lo, hi = motor.limits.measured_range
-    T, upc = motor.sampling.control_period_s, motor.sensor.units_per_count
+def test_the_encoder_limit_follows_max_speed_and_defaults_to_the_plant_s_fastest_speed():
     import math
 
-    assert max_counts_per_period(motor) == math.ceil(max(abs(lo), abs(hi)) * T / upc)
+    from codegen.daq.emit import SPEED_MARGIN, physical_max_speed
+
+    fast = codegen.design_from_text(_text() + "\n[daq]\nmax_speed = 2.0\n")
+    assert max_counts_per_period(fast) == 400       # 2 m/s * 1 ms / 5 um
+    for name in shipped_with_plant():
+        d = codegen.load_design(f"builtin:{name}")
+        if d.sensor.kind == "adc":
+            assert max_counts_per_period(d) == 0
+            continue
+        v = physical_max_speed(d)
+        assert v > 0 and physical_max_speed(d) == v                      # computed, deterministic
+        T, upc = d.sampling.control_period_s, d.sensor.units_per_count
+        assert max_counts_per_period(d) == math.ceil(v * T / upc)
+        assert max_counts_per_period(d) < (1 << (d.sensor.counter_bits - 1)) - 1   # a live check, not the cap
+    # the pendulum's: its slider under the full 20 N from one end of the measured range towards the other
+    d = codegen.load_design()
+    from firmware_sim.harness import simulate
+    from firmware_sim.scenarios import make_scenario
+
+    class Full:
+        direction, command, status = 0, 20.0, 0
+
+        def reset(self, *a):
+            pass
+
+        def set_shaper(self, *a):
+            pass
+
+        def step(self, *a):
+            return min(d.actuator.zero_code + round(20.0 * d.actuator.codes_per_unit), d.actuator.max_code)
+
+    run = simulate(d, Full(), make_scenario("step", period_s=1e-3, duration_s=10.0, amplitude_m=0.0),
+                   initial_x_m=d.limits.measured_range[0])
+    x = run.measured[: int(np.argmax(run.measured > d.limits.measured_range[1])) + 1]
+    assert physical_max_speed(d) >= SPEED_MARGIN * np.max(np.diff(x)) / 1e-3 * (1 - 1e-12)

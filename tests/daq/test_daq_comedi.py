@@ -84,6 +84,14 @@ def test_a_missing_channel_is_one_line_and_exit_2_before_the_loop(extra, line, t
     assert not (tmp_path / "fake.log").exists() or "writes=0" in (tmp_path / "fake.log").read_text()
 
 
+def test_a_counter_narrower_than_the_design_s_is_refused(tmp_path):
+    prog = _fake_program(_design(name="gantry_crane"), tmp_path)      # a 32-bit counter design
+    p = _run(prog, tmp_path, "--periods", "10", FAKE_COUNTER_BITS="24")
+    assert p.returncode == 2
+    assert p.stderr.strip() == ("daq: daq.comedi.counter: got a counter of 16777216 values, expected a multiple of "
+                                "2^32 (sensor.counter_bits)")
+
+
 def test_a_dac_narrower_than_the_actuator_is_refused(tmp_path):
     prog = _fake_program(_design(), tmp_path)
     p = _run(prog, tmp_path, "--periods", "10", FAKE_AO_BITS="12")
@@ -104,7 +112,9 @@ def test_a_run_on_the_card_is_replayed_and_ends_on_the_zero_code(tmp_path):
              FAKE_COUNT="100", FAKE_JUMP="2000", FAKE_JUMP_AT="150")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
-    assert s["backend"] == "comedi" and s["periods"] == 300 and s["stopped_by"] == "periods"
+    # 300 periods of wall time: every deadline a step or a miss (a loaded machine may miss at priority 0)
+    assert s["backend"] == "comedi" and s["stopped_by"] == "periods"
+    assert s["periods"] <= 300 <= s["periods"] + s["deadline_misses"] and s["periods"] > 250
     assert s["encoder_jumps"] == 1
     rec = read_record(tmp_path / "rec")
     flagged = np.flatnonzero(rec.periods["daq_status"] & STATUS_ENCODER_JUMP)
@@ -112,7 +122,8 @@ def test_a_run_on_the_card_is_replayed_and_ends_on_the_zero_code(tmp_path):
     assert np.all(rec.periods["analog_in"] == pytest.approx(-10.0 + 20.0 * 32768 / 65535))
     assert replay_record(design, "float64", rec).mismatches == 0
     log = (tmp_path / "fake.log").read_text().split()
-    assert log == ["writes=301", f"last={design.actuator.zero_code}"]   # 300 steps and the zero code
+    # the zero code at open, every step, the zero code at close
+    assert log == [f"writes={s['periods'] + 2}", f"last={design.actuator.zero_code}"]
 
 
 def test_sigint_on_the_card_writes_the_zero_code_and_prints_the_summary(tmp_path):
@@ -130,6 +141,30 @@ def test_sigint_on_the_card_writes_the_zero_code_and_prints_the_summary(tmp_path
     assert proc.returncode == 0, err
     s = json.loads(out)
     assert s["stopped_by"] == "signal" and s["periods"] > 0
+    assert (tmp_path / "fake.log").read_text().split()[1] == f"last={design.actuator.zero_code}"
+
+
+def test_sigterm_to_codegen_daq_run_on_the_card_writes_the_zero_code(tmp_path):
+    """Hardware safety through the command: SIGTERM to ``codegen daq run --backend comedi`` reaches the loop as
+    SIGTERM (not a kill), so the card's output ends on the zero code; the stand-in library is preloaded."""
+    import signal
+    import sys
+    import time
+
+    so = tmp_path / "libfake_comedi.so"
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", str(HERE / "fake_comedi.c"), "-o", str(so)], check=True,
+                   capture_output=True)
+    env = {**os.environ, "LD_PRELOAD": str(so), "FAKE_LOG": str(tmp_path / "fake.log"), "FAKE_COUNT": "7"}
+    proc = subprocess.Popen([sys.executable, "-m", "codegen", "daq", "run", "--backend", "comedi", "--device", FAKE,
+                             "--duration", "60", "--json", "--priority", "0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    time.sleep(8.0)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    r = json.loads(out)
+    assert r["stopped_by"] == "signal" and r["periods"] > 0 and r["mismatches"] == 0
+    design = codegen.load_design()
     assert (tmp_path / "fake.log").read_text().split()[1] == f"last={design.actuator.zero_code}"
 
 

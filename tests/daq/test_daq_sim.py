@@ -47,31 +47,71 @@ def test_every_shipped_design_runs_in_real_time_and_is_proved(name, target):
     assert r["shaper"] == (design.shaper is not None)
 
 
-def test_a_period_the_machine_cannot_hold_counts_misses_and_keeps_the_grid(tmp_path):
-    """1.5 periods of busy time per step: every step passes the next deadline, which is counted,
-    and the next step waits for the deadline after it (the grid t0 + k T, no drift)."""
+def _sim_program(design, target="float64"):
     from codegen.daq.build import build_daq
     from codegen.daq.emit import daq_context, daq_files
+    from codegen.emit.render import generate
+
+    return build_daq(daq_files(design, target, generate(design, target)), daq_context(design, target), "sim")
+
+
+def test_a_period_the_machine_cannot_hold_counts_misses_and_keeps_the_grid():
+    """1.5 periods of busy time per step: every step passes the next deadline, which is counted, and the next
+    step waits for the first grid point after its end (t0 + k T with t0 fixed: no drift, no burst of steps)."""
     from codegen.daq.replay import replay_record
     from codegen.daq.sim import run_sim
-    from codegen.emit.render import generate
     from firmware_sim.scenarios import make_scenario
 
     design = codegen.load_design("builtin:pendulum")
     T = design.sampling.control_period_s
-    prog = build_daq(daq_files(design, "float64", generate(design, "float64")), daq_context(design, "float64"), "sim")
     sc = make_scenario("square", period_s=T, duration_s=0.3, amplitude_m=0.1, square_period_s=0.2)
-    run = run_sim(design, "float64", prog, sc, load_ns=int(1.5 * T * 1e9))
+    run = run_sim(design, "float64", _sim_program(design), sc, load_ns=int(1.5 * T * 1e9))
     p = run.record.periods
     T_ns = run.record.period_ns
     assert p.size == sc.n_steps
-    assert np.all(p["deadline_ns"] % T_ns == 0)                         # on the grid
-    gaps = np.diff(p["deadline_ns"]) // T_ns
-    assert np.all(gaps >= 2)                                            # each step skipped the deadline it missed
-    assert run.summary["deadline_misses"] - int(np.sum(gaps - 1)) >= 1     # and the last step's own
-    assert np.all(p["daq_status"] & STATUS_LATE)
-    assert np.all(p["compute_ns"] >= 1.5 * T_ns)
-    assert replay_record(design, "float64", run.record).mismatches == 0  # late, still the same arithmetic
+    dl, wake, end = p["deadline_ns"], p["wake_ns"], p["end_ns"]
+    assert dl[0] == 0 and np.all(dl % T_ns == 0)
+    assert np.all(wake >= dl) and np.all(wake - dl == p["latency_ns"])     # woke at its absolute deadline
+    assert np.all(end - wake >= 1.5 * T_ns)                               # the load ran
+    # the next deadline is the first grid point strictly after the step's end, counted from the same t0
+    nxt = (end[:-1] // T_ns + 1) * T_ns
+    assert np.array_equal(dl[1:], nxt)
+    passed = (end - dl) // T_ns                                           # deadlines each step's end passed
+    assert run.summary["deadline_misses"] == int(passed.sum())
+    assert np.all(passed >= 1) and np.all(p["daq_status"] & STATUS_LATE)
+    assert replay_record(design, "float64", run.record).mismatches == 0   # late, still the same arithmetic
+
+
+def test_an_encoder_glitch_is_reported_and_the_default_limit_is_live():
+    """The default jump limit is twice the nominal plant's fastest speed under the full command (a live check,
+    below the unwrap's 2^15 counts); a reading 10 limits off for one step is two jumps (there and back)."""
+    from codegen.daq.emit import max_counts_per_period
+    from codegen.daq.record import STATUS_ENCODER_JUMP
+    from codegen.daq.sim import run_sim
+    from firmware_sim.scenarios import make_scenario
+
+    design = codegen.load_design("builtin:pendulum")
+    limit = max_counts_per_period(design)
+    assert 1 < limit < (1 << 15) - 1
+    sc = make_scenario("square", period_s=design.sampling.control_period_s, duration_s=0.5, amplitude_m=0.3,
+                       square_period_s=1.0)
+    run = run_sim(design, "float64", _sim_program(design), sc, raw_fault=(200, 10 * limit))
+    flagged = np.flatnonzero(run.record.periods["daq_status"] & STATUS_ENCODER_JUMP)
+    assert flagged.tolist() == [200, 201] and run.summary["encoder_jumps"] == 2
+    clean = run_sim(design, "float64", _sim_program(design), sc)
+    assert clean.summary["encoder_jumps"] == 0
+
+
+def test_a_loop_that_refuses_to_start_is_one_line_not_a_silent_success():
+    from codegen.daq.sim import run_sim
+    from codegen.errors import BuildError
+    from firmware_sim.scenarios import make_scenario
+
+    design = codegen.load_design("builtin:gantry_crane")
+    sc = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=0.1, amplitude_m=0.1)
+    with pytest.raises(BuildError) as e:
+        run_sim(design, "float64", _sim_program(design), sc, cpu=5000)
+    assert str(e.value) == "--cpu: got 5000, expected -1 or an integer 0..1023"
 
 
 def test_sigterm_stops_the_loop_writes_the_zero_code_and_prints_the_summary():
@@ -86,6 +126,30 @@ def test_sigterm_stops_the_loop_writes_the_zero_code_and_prints_the_summary():
     _sane(r["latency_us"])
 
 
+def test_sigterm_to_the_command_prints_the_timing_and_exits_1(tmp_path):
+    """Item 5 through the command: SIGTERM (or Ctrl-C) to ``codegen daq run`` stops the loop, which writes its
+    zero code; the verdict printed has the timing so far, and one line says it stopped."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "codegen", "daq", "run", "--design", "builtin:gantry_crane",
+                             "--duration", "60", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=tmp_path)
+    time.sleep(8.0)                          # the build is cached by the tests above; the loop is running
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    r = json.loads(out)
+    assert r["stopped_by"] == "signal" and r["interrupted"] and 0 < r["periods"] < 60000
+    assert r["mismatches"] == 0 and r["replayed"] == r["periods"]
+    assert err.strip().splitlines() == [f"codegen daq: daq run: stopped by a signal after {r['periods']} periods; "
+                                        "the loop printed its timing and wrote the actuator's zero code"]
+
+
 def test_cli_prints_the_verdict_as_json(capsys):
     assert main(["daq", "run", "--design", "builtin:dc_motor_speed", "--duration", "0.5", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
@@ -96,8 +160,12 @@ def test_cli_prints_the_verdict_as_json(capsys):
 
 
 @pytest.mark.parametrize("argv, line", [
-    (["--duration", "-1"], "codegen daq: --duration: got -1.0, expected a number > 0 and <= 86400 (s)"),
+    (["--duration", "-1"], "codegen daq: --duration: got -1.0, expected a number > 0 and <= 9999.999 (s: the loop "
+                           "records at most 9999999 periods)"),
     (["--priority", "100"], "codegen daq: --priority: got 100, expected an integer 0..99 (0: the default scheduler)"),
+    (["--cpu", "1500"], "codegen daq: --cpu: got 1500, expected an integer -1..1023 (-1: not pinned)"),
+    (["--duration", "20000"], "codegen daq: --duration: got 20000.0, expected a number > 0 and <= 9999.999 (s: the "
+                              "loop records at most 9999999 periods)"),
     (["--device", "/dev/x"], "codegen daq: --device: got '/dev/x', expected no device for the sim backend"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, line, capsys):
@@ -115,3 +183,8 @@ def test_thirty_seconds_of_square_wave_in_real_time_match_simulate():
     assert r["closed_loop"]["identical_to_simulate"]
     assert r["closed_loop"]["metrics"] == codegen.simulate(design, "square", shaper=True,
                                                            duration_s=30.0).metrics
+    # what the measured timing would do on hardware: the model with every command applied when it was written
+    je = r["jitter_effect"]
+    assert je["without_delay"]["settling_time_s"] == pytest.approx(r["closed_loop"]["metrics"]["settling_time_s"],
+                                                                    abs=2 * design.sampling.control_period_s)
+    assert set(je["difference"]) == {"settling_time_s", "overshoot_pct", "max_abs_u", "rms_vibration_accel"}
