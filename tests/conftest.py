@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import os
 
-import matplotlib
-import pytest
+# One BLAS thread per test process: pytest-xdist runs a worker per core, and OpenBLAS's own threads on top of
+# them made the identification tests 10 to 100 times slower on a loaded 2-core machine. Set before numpy loads
+# (BLAS reads these once); a value the user set is kept.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import matplotlib  # noqa: E402
+import pytest  # noqa: E402
 
 matplotlib.use("Agg")
 
