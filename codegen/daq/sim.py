@@ -90,9 +90,21 @@ class _LoopController:
         self._put("control", self._control)
         try:
             os.write(self._to, b"s")
-        except OSError:                     # the loop is gone (EPIPE): it stopped or never started
-            raise LoopStopped(self.last_code) from None
+        except OSError:                     # the loop is gone (EPIPE): it stopped, or never started
+            raise LoopStopped(self._stop_code()) from None
         self._await()
+
+    def _stop_code(self) -> int | None:
+        """The zero code of a loop that has gone: its stop byte 'z' is among what it left in the output pipe
+        (read to the end: the loop closed its side), else None (it never stopped cleanly)."""
+        seen = b""
+        while True:
+            ready, _, _ = select.select([self._from], [], [], ANSWER_TIMEOUT_S)
+            chunk = os.read(self._from, 4096) if ready else b""
+            if not chunk:
+                break
+            seen += chunk
+        return self._get("stop_code") if b"z" in seen else None
 
     def _await(self) -> None:
         ready, _, _ = select.select([self._from], [], [], ANSWER_TIMEOUT_S)
