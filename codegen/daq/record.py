@@ -53,14 +53,14 @@ def check_layout(program: Path) -> None:
     """The program's layouts (``--layout``) are this module's; a VerdictError naming the first difference."""
     p = subprocess.run([str(program), "--layout"], capture_output=True, text=True, timeout=30)
     if p.returncode != 0:
-        raise VerdictError(f"daq: {program.name} --layout: exit {p.returncode}: {p.stderr.strip()[:200]}")
+        raise VerdictError(f"{program.name} --layout: exit {p.returncode}: {p.stderr.strip()[:200]}")
     theirs = json.loads(p.stdout)
     if theirs.get("version") != VERSION:
-        raise VerdictError(f"daq: {program.name}: got layout version {theirs.get('version')}, expected {VERSION}")
+        raise VerdictError(f"{program.name}: got layout version {theirs.get('version')}, expected {VERSION}")
     for key, dtype in (("record", RECORD_DTYPE), ("header", HEADER_DTYPE), ("shm", SHM_DTYPE)):
         mine = _layout_of(dtype)
         if theirs.get(key) != mine:
-            raise VerdictError(f"daq: {program.name}: the C's {key} layout {theirs.get(key)} is not Python's {mine}")
+            raise VerdictError(f"{program.name}: the C's {key} layout {theirs.get(key)} is not Python's {mine}")
 
 
 @dataclass(frozen=True)
@@ -89,14 +89,17 @@ class Record:
 
 def read_record(path: Path) -> Record:
     """Read a record file the loop wrote (``--record``); a VerdictError when it is not one."""
-    data = Path(path).read_bytes()
-    if len(data) < HEADER_DTYPE.itemsize:
-        raise VerdictError(f"daq record {path}: got {len(data)} bytes, expected a header of {HEADER_DTYPE.itemsize}")
-    h = np.frombuffer(data, HEADER_DTYPE, count=1)[0]
+    path = Path(path)
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(HEADER_DTYPE.itemsize)
+    if len(head) < HEADER_DTYPE.itemsize:
+        raise VerdictError(f"daq record {path}: got {size} bytes, expected a header of {HEADER_DTYPE.itemsize}")
+    h = np.frombuffer(head, HEADER_DTYPE, count=1)[0]
     n = int(h["periods"])
     if (h["magic"] != b"CGDAQREC" or int(h["version"]) != VERSION or int(h["record_bytes"]) != RECORD_DTYPE.itemsize
-            or len(data) != HEADER_DTYPE.itemsize + n * RECORD_DTYPE.itemsize):
+            or size != HEADER_DTYPE.itemsize + n * RECORD_DTYPE.itemsize):
         raise VerdictError(f"daq record {path}: got a file that is not a version {VERSION} cg_daq record of "
                            f"{n} periods")
-    periods = np.frombuffer(data, RECORD_DTYPE, count=n, offset=HEADER_DTYPE.itemsize).copy()
+    periods = np.fromfile(path, RECORD_DTYPE, count=n, offset=HEADER_DTYPE.itemsize)     # one copy in memory
     return Record(int(h["period_ns"]), int(h["t0_ns"]), float(h["reset_reference"]), int(h["reset_raw"]), periods)

@@ -108,6 +108,8 @@ def _comedi(design: Design, target: str, files, ctx, sc, shaper: bool, *, priori
             device: str | None = None) -> dict:
     import json
 
+    from codegen.daq.sim import loop_options
+
     program = build_daq(files, ctx, "comedi")
     check_layout(program)
     with tempfile.TemporaryDirectory(prefix="codegen-daq-") as tmp:
@@ -118,12 +120,7 @@ def _comedi(design: Design, target: str, files, ctx, sc, shaper: bool, *, priori
             args.append("--no-shaper")
         if device is not None:
             args += ["--device", device]
-        if priority is not None:
-            args += ["--priority", str(priority)]
-        if cpu is not None:
-            args += ["--cpu", str(cpu)]
-        if load_ns:
-            args += ["--load-ns", str(load_ns)]
+        args += loop_options(priority, cpu, load_ns)
         out_text, notes, interrupted = _run_loop(args, sc.n_steps * sc.period_s + 30.0)
         out = json.loads(out_text.strip().splitlines()[-1])
         record = read_record(rec_path)
@@ -148,7 +145,7 @@ def _run_loop(args: list[str], wall_s: float) -> tuple[str, list[str], bool]:
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGTERM)
             out, err = proc.communicate(timeout=10.0)
-            raise VerdictError(f"daq: the loop ran past its {wall_s:g} s and was stopped (it wrote the actuator's "
+            raise VerdictError(f"the loop ran past its {wall_s:g} s and was stopped (it wrote the actuator's "
                                "zero code)") from None
         except KeyboardInterrupt:
             interrupted = True
@@ -158,7 +155,7 @@ def _run_loop(args: list[str], wall_s: float) -> tuple[str, list[str], bool]:
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.communicate()
-        raise VerdictError("daq: the loop did not stop within 10 s of SIGTERM and was killed: the actuator's zero "
+        raise VerdictError("the loop did not stop within 10 s of SIGTERM and was killed: the actuator's zero "
                            "code may not have been written") from None
     notes = [line for line in err.splitlines() if line.strip()]
     loop_failed(proc.returncode, out, notes)

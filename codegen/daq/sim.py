@@ -31,7 +31,7 @@ from codegen.design import Design
 from codegen.errors import BuildError, VerdictError
 from firmware_sim.harness import SimResult
 
-__all__ = ["DaqRun", "run_sim", "LoopStopped", "ANSWER_TIMEOUT_S", "loop_failed"]
+__all__ = ["DaqRun", "run_sim", "LoopStopped", "ANSWER_TIMEOUT_S", "loop_failed", "loop_options"]
 
 ANSWER_TIMEOUT_S = 10.0      # s: the loop answers a sample within a period; this is a dead loop
 
@@ -109,14 +109,14 @@ class _LoopController:
     def _await(self) -> None:
         ready, _, _ = select.select([self._from], [], [], ANSWER_TIMEOUT_S)
         if not ready:
-            raise VerdictError(f"daq: the real-time loop did not answer sample {self._seq} in {ANSWER_TIMEOUT_S:g} s")
+            raise VerdictError(f"the real-time loop did not answer sample {self._seq} in {ANSWER_TIMEOUT_S:g} s")
         b = os.read(self._from, 1)
         if not b:                           # the loop exited without its stop message
             raise LoopStopped(None)
         if b == b"z":                       # the loop stopped: its zero code is in the stop fields
             raise LoopStopped(self._get("stop_code"))
         if self._get("ack_seq") != self._seq:
-            raise VerdictError(f"daq: the loop answered message {self._get('ack_seq')}, expected {self._seq}")
+            raise VerdictError(f"the loop answered message {self._get('ack_seq')}, expected {self._seq}")
 
     def reset(self, reference: float, raw: int) -> None:
         self._send(SIM_RESET, reference, raw)
@@ -200,13 +200,8 @@ def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: boo
         sample_r, sample_w = os.pipe()
         out_r, out_w = os.pipe()
         args = [str(program), "--shm", str(shm_path), "--fd-in", str(sample_r), "--fd-out", str(out_w),
-                "--periods", "0", "--record", str(rec_path), "--record-periods", str(n + 1)]
-        if priority is not None:
-            args += ["--priority", str(priority)]
-        if cpu is not None:
-            args += ["--cpu", str(cpu)]
-        if load_ns:
-            args += ["--load-ns", str(load_ns)]
+                "--periods", "0", "--record", str(rec_path), "--record-periods", str(n + 1),
+                *loop_options(priority, cpu, load_ns)]
         try:
             proc = subprocess.Popen(args, pass_fds=(sample_r, out_w), stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True)
@@ -253,6 +248,18 @@ def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: boo
         record = read_record(rec_path)
     return DaqRun(summary=summary, record=record, result=result,
                   stopped_code=None if stopped is None else stopped.code, notes=notes, interrupted=interrupted)
+
+
+def loop_options(priority: int | None, cpu: int | None, load_ns: int) -> list[str]:
+    """The loop program's scheduling options (none for a value left to the design's ``[daq]``)."""
+    args = []
+    if priority is not None:
+        args += ["--priority", str(priority)]
+    if cpu is not None:
+        args += ["--cpu", str(cpu)]
+    if load_ns:
+        args += ["--load-ns", str(load_ns)]
+    return args
 
 
 def loop_failed(returncode: int, out: str, notes: list[str]) -> None:

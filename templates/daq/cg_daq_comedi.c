@@ -153,7 +153,9 @@ static int open_checked(comedi_ctx_t *c, const cg_daq_design_t *d, const cg_daq_
     }
     c->dev = comedi_open(o->device);
     if (c->dev == NULL) {
-        snprintf(err, n, "daq.comedi.device: got %s, expected a comedi device (%s)", o->device,
+        /* the field the device came from: the design's, or the command line's */
+        snprintf(err, n, "%s: got %s, expected a comedi device (%s)",
+                 o->device == d->comedi_device ? "daq.comedi.device" : "--device", o->device,
                  comedi_strerror(comedi_errno()));
         return -1;
     }

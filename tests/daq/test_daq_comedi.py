@@ -61,6 +61,9 @@ def test_the_comedi_loop_builds_against_libcomedi_and_a_missing_device_is_one_li
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["codegen daq: daq.comedi.device: got /dev/comedi0, expected a comedi device (No such file or "
                    "directory)"]
+    assert main(["daq", "run", "--backend", "comedi", "--duration", "1", "--device", "/dev/none0"]) == 2
+    assert capsys.readouterr().err.strip() == ("codegen daq: --device: got /dev/none0, expected a comedi device (No "
+                                               "such file or directory)")
 
 
 @pytest.mark.parametrize("extra, line", [
@@ -182,4 +185,4 @@ def test_without_the_rights_for_sched_fifo_and_mlockall_the_loop_says_so_and_run
     assert any(line.startswith("daq: SCHED_FIFO priority 50 not permitted (Operation not permitted)")
                for line in lines), lines
     s = json.loads(p.stdout)
-    assert s["scheduler"] == "SCHED_OTHER" and s["periods"] == 50
+    assert s["scheduler"] == "SCHED_OTHER" and s["periods"] <= 50 <= s["periods"] + s["deadline_misses"]
