@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Move", "Scenario", "make_scenario", "SCENARIOS"]
+__all__ = ["Move", "Scenario", "make_scenario", "step_count", "SCENARIOS"]
 
 SCENARIOS = ("step", "square", "operator")
 
@@ -113,6 +113,11 @@ def _holds(points):
     return moves
 
 
+def step_count(duration_s: float, period_s: float) -> int:
+    """Control steps of a run of ``duration_s`` at ``period_s`` (s): the duration rounded to whole periods."""
+    return int(round(duration_s / period_s))
+
+
 def make_scenario(name: str, *, period_s: float, duration_s: float, amplitude_m: float,
                   square_period_s: float = 40.0, toggle_shaper: bool = False) -> Scenario:
     """Sample a named scenario.
@@ -131,7 +136,7 @@ def make_scenario(name: str, *, period_s: float, duration_s: float, amplitude_m:
     toggle_shaper : bool
         Operator only: shaper on for the first third, off for the second, on again.
     """
-    n = int(round(duration_s / period_s))
+    n = step_count(duration_s, period_s)
     t = np.arange(n) * period_s
     A = float(amplitude_m)
     schedule: tuple = ()

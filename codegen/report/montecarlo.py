@@ -152,9 +152,8 @@ def run_monte_carlo(design, n: int, *, seed: int = 0, duration_s: float, workers
     keys = q.metric_keys       # the study's METRICS, the RMS named as the report names it
     metrics = {case: {k: study.metrics[c, :, j] for j, k in enumerate(keys)}
                for c, case in enumerate(("unshaped", "shaped"))}
-    from firmware_sim.scenarios import make_scenario
+    from firmware_sim.scenarios import step_count
 
-    steps = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=duration_s,
-                          amplitude_m=design.simulation.amplitude).n_steps
+    steps = step_count(duration_s, design.sampling.control_period_s)
     return MonteCarloResult(samples, metrics, seed, duration_s, design.simulation.amplitude, workers, wall,
                             2 * n * steps, q.amplitude_key, BATCHED if batched else SCALAR)
