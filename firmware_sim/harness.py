@@ -262,8 +262,9 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
         A computational delay per step (s): step k's command acts ``input_delays_s[k]`` after t_k, the
         previous command held until then (what a real-time loop's wake-up latency and compute time do;
         a delay beyond the period holds the previous command for the whole period). The plant is then
-        integrated at ``delay_resolution`` steps per period, each delay rounded to the nearest of them,
-        and the recorded arrays are those at t_k (the input: the one held at the period's end).
+        integrated at ``delay_resolution`` steps per period, each delay rounded to the nearest of them;
+        the recorded arrays are those at t_k (the input: the one held at the period's end) and the metrics
+        are taken on every plant step (the same for a run with all delays 0, to compare with).
     delay_resolution : int
         Plant steps per control period with ``input_delays_s`` (the delays' resolution is T / it).
     """
@@ -364,9 +365,8 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
                 plant_step(u)
             held = u             # a command later than the period acts at the next one's start
 
-    rec = sim.recording()
-    if fine > 1:
-        rec = rec.every(fine)
+    full = sim.recording()
+    rec = full.every(fine) if fine > 1 else full
     t = scenario.time()
     result = SimResult(
         scenario=scenario, variant=kind, params=values, t=t, states=rec.states, outputs=rec.outputs,
@@ -377,9 +377,12 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
     # At this run's own parameters: a flexible joint's link rests shorter on a softer joint.
     held = 1.0 if model is None else model.held_ratio(loop.measured.name, loop.vibration.name,
                                                       values if isinstance(values, dict) else None)
-    result.metrics = _metrics.run_metrics(t, result.vibration, rec.inputs, rec.vibration_accel, scenario.moves,
-                                          accel_key="rms_payload_accel" if pendulum and loop.vibration.name
-                                          == "payload" else None, held_ratio=held)
+    # With delays, the metrics are the fine recording's: sampled at the control periods only, a run with a
+    # delay would see each acceleration under the held command and one without under the new one.
+    mt = t if fine == 1 else np.arange(n * fine) * (T / fine)
+    result.metrics = _metrics.run_metrics(mt, full.outputs[loop.vibration.name], full.inputs, full.vibration_accel,
+                                          scenario.moves, accel_key="rms_payload_accel" if pendulum and
+                                          loop.vibration.name == "payload" else None, held_ratio=held)
     return result
 
 

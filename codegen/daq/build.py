@@ -45,8 +45,10 @@ def build_daq(files: dict[str, bytes], ctx: dict, goal: str) -> Path:
     if goal not in GOALS:
         raise ValueError(f"goal: got {goal!r}, expected one of {GOALS}")
     if goal == "comedi" and not ctx["daq_comedi"]:
-        raise BuildError("actuator.kind: got a design without a DAC actuator (or an ADC sensor without "
-                         "daq.comedi.analog_in), expected a DAC output and a counter or analog input for the comedi "
+        if ctx["actuator"] != "dac":
+            raise BuildError(f"actuator.kind: got {ctx['actuator']!r}, expected 'dac' for the comedi backend (it "
+                             "writes an analog output)")
+        raise BuildError("daq.comedi.analog_in: missing, expected the ADC sensor's input channel for the comedi "
                          "backend")
     cc = os.environ.get("CC", "cc")
     for tool in ("make", cc):

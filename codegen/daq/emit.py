@@ -60,12 +60,13 @@ class _FullCommand:
 
 def physical_max_speed(design: Design) -> float:
     """The fastest the measured output can move (its unit/s; for an ``encoder_speed`` sensor its largest
-    speed), the default of ``[daq] max_speed``.
+    speed), the default of ``[daq] max_speed``; 0 when the model never moves (the jump check is then off).
 
     :data:`SPEED_MARGIN` times the fastest the nominal nonlinear plant moves under the actuator's full command
-    (the controller's limit) from rest at one end of the measured range towards the other, until it leaves the
-    range or for :data:`SPEED_RUN_S` (for a speed sensor: the largest speed reached), both directions; when the
-    measured output is not a state the runs start at 0. Deterministic (the same design gives the same limit).
+    (the controller's limit, either sign, so a plant whose input enters with a negative gain is covered), from
+    rest at either end of the measured range, over the part of each run that stays inside the range, for at
+    most :data:`SPEED_RUN_S` (for a speed sensor: the largest speed reached); when the measured output is not a
+    state the runs start where the model rests. Deterministic (the same design gives the same limit).
     """
     key = (design.sha256, design.name)
     if key in _speed_cache:
@@ -77,25 +78,27 @@ def physical_max_speed(design: Design) -> float:
     T = design.sampling.control_period_s
     lo, hi = design.limits.measured_range
     sc = make_scenario("step", period_s=T, duration_s=SPEED_RUN_S, amplitude_m=0.0)
+    magnitude = int(round(act.limit * act.codes_per_unit))
     fastest = 0.0
-    for sign, start in ((1, lo), (-1, hi)):
-        magnitude = int(round(act.limit * act.codes_per_unit))
+    for sign in (1, -1):
         if act.kind == "pwm" and act.sign_bit:
             ctl = _FullCommand(magnitude, 0 if sign > 0 else 1, sign * act.limit)
         else:
             ctl = _FullCommand(min(max(act.zero_code + sign * magnitude, 0), act.max_code), 0, sign * act.limit)
-        try:
-            run = simulate(design, ctl, sc, initial_x_m=start if design.sensor.kind == "encoder" else 0.0)
-        except ValueError:          # the measured output is not a state: start where the model rests
-            run = simulate(design, ctl, sc)
-        x = np.asarray(run.measured, dtype=float)
-        if design.sensor.kind == "encoder_speed":
-            fastest = max(fastest, float(np.max(np.abs(x))))
-            continue
-        outside = np.flatnonzero((x < lo) | (x > hi))
-        inside = x[: outside[0] + 1] if outside.size else x
-        if inside.size > 1:
-            fastest = max(fastest, float(np.max(np.abs(np.diff(inside)))) / T)
+        starts = (lo, hi) if design.sensor.kind == "encoder" else (0.0,)
+        for start in starts:
+            try:
+                run = simulate(design, ctl, sc, initial_x_m=start)
+            except ValueError:      # the measured output is not a state: start where the model rests
+                run = simulate(design, ctl, sc)
+            x = np.asarray(run.measured, dtype=float)
+            if design.sensor.kind == "encoder_speed":
+                fastest = max(fastest, float(np.max(np.abs(x))))
+                continue
+            outside = np.flatnonzero((x < lo) | (x > hi))
+            inside = x[: outside[0] + 1] if outside.size else x
+            if inside.size > 1:
+                fastest = max(fastest, float(np.max(np.abs(np.diff(inside)))) / T)
     limit = SPEED_MARGIN * fastest
     _speed_cache[key] = limit
     return limit
@@ -106,14 +109,16 @@ def max_counts_per_period(design: Design) -> int:
 
     ``[daq] max_speed`` (default :func:`physical_max_speed`) times the period over the measured units per count,
     rounded up, at least 1 and at most half the counter's modulus less one (beyond that the unwrap cannot tell
-    the direction). 0 for an ADC sensor (no counter).
+    the direction: that cap is the check off, as for a model that never moves). 0 for an ADC sensor (no counter).
     """
     sen = design.sensor
     if sen.kind == "adc":
         return 0
     T = design.sampling.control_period_s
     speed = design.daq.max_speed if design.daq.max_speed is not None else physical_max_speed(design)
-    counts = math.ceil(speed * T / sen.units_per_count) if math.isfinite(speed) else 1 << 62
+    if not (math.isfinite(speed) and speed > 0):
+        return (1 << (sen.counter_bits - 1)) - 1
+    counts = math.ceil(speed * T / sen.units_per_count)
     return int(min(max(counts, 1), (1 << (sen.counter_bits - 1)) - 1))
 
 

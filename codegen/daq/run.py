@@ -10,6 +10,7 @@ record is replayed the same way (there is no model run to compare with: the plan
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 import subprocess
@@ -45,26 +46,44 @@ def _delay(record, period_s: float) -> dict:
 SCALAR_METRICS = ("settling_time_s", "overshoot_pct", "max_abs_u", "rms_vibration_accel")
 
 
-def jitter_effect(design: Design, target: str, sc, shaper: bool, record) -> dict | None:
+def jitter_effect(design: Design, target: str, sc, shaper: bool, record, *, by_deadline: bool = False) -> dict | None:
     """The model's closed loop with every command acting when the run wrote it (its recorded delay after the
     deadline, at a tenth of a period's resolution) against the same loop with no delay: what the measured
-    timing does to the metrics. None when the record does not cover the scenario (a stopped run)."""
+    timing does to the metrics (both taken on every plant step of the fine integration).
+
+    ``by_deadline``: the periods are the run's deadlines (a real plant, which time moves on whatever the loop
+    does; the run went its whole ``--periods``): a missed deadline, where the loop ran no step, is a command a
+    whole period late. Otherwise (the sim backend, whose plant advances one period per step) the periods are
+    the steps, and None when the record does not cover the scenario (a stopped run).
+    """
     from codegen.reference import reference_for
     from firmware_sim.harness import simulate
 
     p = record.periods
-    if p.size != sc.n_steps:
-        return None
-    delays = (p["end_ns"] - p["deadline_ns"]) * 1e-9
+    T_ns = record.period_ns
+    n = sc.n_steps
+    late_ns = (p["end_ns"] - p["deadline_ns"]).astype(float)
+    if by_deadline:
+        index = p["deadline_ns"] // T_ns
+        if p.size == 0 or index[-1] >= n:
+            return None
+        delays_ns = np.full(n, float(T_ns))          # a missed deadline: its command a period late
+        delays_ns[index] = late_ns
+        missed = int(n - p.size)
+    else:
+        if p.size != n:
+            return None
+        delays_ns, missed = late_ns, 0
+    delays = delays_ns * 1e-9
     late = simulate(design, reference_for(design, target), sc, shaper=shaper, input_delays_s=delays)
-    prompt = simulate(design, reference_for(design, target), sc, shaper=shaper, input_delays_s=np.zeros(sc.n_steps))
+    prompt = simulate(design, reference_for(design, target), sc, shaper=shaper, input_delays_s=np.zeros(n))
 
     def pick(m: dict) -> dict:
         return {k: (None if m.get(k) is None else float(m[k])) for k in SCALAR_METRICS}
 
     a, b = pick(late.metrics), pick(prompt.metrics)
     diff = {k: (None if a[k] is None or b[k] is None else a[k] - b[k]) for k in SCALAR_METRICS}
-    return {"with_measured_delays": a, "without_delay": b, "difference": diff,
+    return {"with_measured_delays": a, "without_delay": b, "difference": diff, "missed_periods": missed,
             "resolution_s": sc.period_s / 10, "model": "the design's nonlinear plant and the Python reference"}
 
 
@@ -106,8 +125,6 @@ def _sim(design: Design, target: str, files, ctx, sc, shaper: bool, **kw) -> dic
 
 def _comedi(design: Design, target: str, files, ctx, sc, shaper: bool, *, priority=None, cpu=None, load_ns=0,
             device: str | None = None) -> dict:
-    import json
-
     from codegen.daq.sim import loop_options
 
     program = build_daq(files, ctx, "comedi")
@@ -127,7 +144,8 @@ def _comedi(design: Design, target: str, files, ctx, sc, shaper: bool, *, priori
     rep = replay_record(design, target, record)
     out.update(mismatches=rep.mismatches, replayed=rep.periods, first_mismatch=rep.first_mismatch, notes=notes,
                delay=_delay(record, design.sampling.control_period_s), closed_loop=None, interrupted=interrupted,
-               jitter_effect=jitter_effect(design, target, sc, shaper, record))
+               jitter_effect=(jitter_effect(design, target, sc, shaper, record, by_deadline=True)
+                              if out.get("stopped_by") == "periods" else None))
     return out
 
 
@@ -138,15 +156,14 @@ def _run_loop(args: list[str], wall_s: float) -> tuple[str, list[str], bool]:
     from codegen.daq.sim import loop_failed
 
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    interrupted = False
+    interrupted = timed_out = False
     try:
         try:
             out, err = proc.communicate(timeout=wall_s)
         except subprocess.TimeoutExpired:
+            timed_out = True
             proc.send_signal(signal.SIGTERM)
             out, err = proc.communicate(timeout=10.0)
-            raise VerdictError(f"the loop ran past its {wall_s:g} s and was stopped (it wrote the actuator's "
-                               "zero code)") from None
         except KeyboardInterrupt:
             interrupted = True
             if proc.poll() is None:
@@ -157,6 +174,10 @@ def _run_loop(args: list[str], wall_s: float) -> tuple[str, list[str], bool]:
         proc.communicate()
         raise VerdictError("the loop did not stop within 10 s of SIGTERM and was killed: the actuator's zero "
                            "code may not have been written") from None
+    if timed_out:
+        stopped = json.loads(out.strip().splitlines()[-1]).get("stopped_by") if out.strip() else None
+        zero = "it wrote the actuator's zero code" if stopped == "signal" else "it printed no summary"
+        raise VerdictError(f"the loop ran past its {wall_s:g} s and was stopped with SIGTERM ({zero})")
     notes = [line for line in err.splitlines() if line.strip()]
     loop_failed(proc.returncode, out, notes)
     return out, notes, interrupted

@@ -222,16 +222,12 @@ def run_sim(design: Design, target: str, program: Path, scenario, *, shaper: boo
                 except LoopStopped as exc:
                     stopped = exc
                 except KeyboardInterrupt:
-                    # stop the loop as a signal to it would (it writes the zero code and its summary)
+                    # stop the loop as a signal to it would: it writes the zero code, its stop byte and its
+                    # summary; its answers in flight come first, so read to the end of its pipe for the stop
                     interrupted = True
                     if proc.poll() is None:
                         proc.send_signal(signal.SIGINT)
-                    stopped = LoopStopped(ctl.last_code)
-                    try:
-                        ctl._await()
-                    except (LoopStopped, VerdictError, OSError) as exc:
-                        if isinstance(exc, LoopStopped):
-                            stopped = exc
+                    stopped = LoopStopped(ctl._stop_code())
         finally:
             if timer is not None:
                 timer.cancel()

@@ -18,7 +18,7 @@
 #include <sys/mman.h>
 #include <time.h>
 
-#if CG_DAQ_VERSION != 1
+#if CG_DAQ_VERSION != 2
 #error "cg_daq.c and cg_daq.h are from different codegen versions"
 #endif
 
@@ -490,8 +490,13 @@ int cg_daq_main(int argc, char **argv, const cg_daq_design_t *d, const cg_daq_co
         k++;
         dl += T;
         if (t_out - t0 >= dl) {
-            /* past the next deadline: every deadline passed is a miss; wait for the first one ahead */
+            /* past the next deadline: every deadline passed is a miss (those of the run: --periods caps
+             * them); wait for the first one ahead */
             int64_t passed = (t_out - t0 - dl) / T + 1;
+            if (o.periods != 0u && (uint64_t)(dl / T) + (uint64_t)passed > o.periods) {
+                passed = (int64_t)o.periods - dl / T;
+                passed = passed < 0 ? 0 : passed;
+            }
             misses += (uint64_t)passed;
             dl += passed * T;
             if (r != NULL) {

@@ -27,7 +27,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define CG_DAQ_VERSION 1
+#define CG_DAQ_VERSION 2 /* 2: the record's wake and end times, t0, the sim's stop fields */
 
 /* Bits of the loop's own status word (the controller's CG_STATUS_* bits are separate). */
 #define CG_DAQ_STATUS_ENCODER_JUMP 0x01u /* the counter moved farther in one period than the plant can */

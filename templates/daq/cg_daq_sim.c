@@ -13,6 +13,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/mman.h>
@@ -79,11 +80,23 @@ static int sim_open(cg_daq_driver_t *drv, const cg_daq_design_t *design, const c
 static int sim_wait(sim_ctx_t *c, char *err, size_t n)
 {
     struct pollfd p = {c->fd_in, POLLIN, 0};
+    const struct timespec timeout = {CG_DAQ_SIM_TIMEOUT_MS / 1000, (CG_DAQ_SIM_TIMEOUT_MS % 1000) * 1000000L};
+    sigset_t stop, open_mask;
+    sigemptyset(&stop);
+    sigaddset(&stop, SIGINT);
+    sigaddset(&stop, SIGTERM);
     for (;;) {
+        /* the stop signals blocked between the check and the wait, unblocked atomically by ppoll: one that
+         * arrives in between interrupts the wait instead of being missed for its whole timeout */
+        sigprocmask(SIG_BLOCK, &stop, &open_mask);
         if (cg_daq_stop_requested()) {
+            sigprocmask(SIG_SETMASK, &open_mask, NULL);
             return 1;
         }
-        int r = poll(&p, 1, CG_DAQ_SIM_TIMEOUT_MS);
+        int r = ppoll(&p, 1, &timeout, &open_mask);
+        int saved = errno;
+        sigprocmask(SIG_SETMASK, &open_mask, NULL);
+        errno = saved;
         if (r < 0 && errno == EINTR) {
             continue; /* a signal: the head of this loop decides */
         }

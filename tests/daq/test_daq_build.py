@@ -64,7 +64,7 @@ def test_every_shipped_design_builds_its_comedi_loop_against_libcomedi(name, tmp
     # a PWM actuator has no analog output to write: refused in one line, the Makefile has no comedi goal
     assert design.actuator.kind == "pwm"
     assert b"comedi:" not in files["Makefile"]
-    with pytest.raises(BuildError, match=r"^actuator.kind: got a design without a DAC actuator"):
+    with pytest.raises(BuildError, match=r"^actuator.kind: got 'pwm', expected 'dac' for the comedi backend"):
         build_daq(files, ctx, "comedi")
     assert main(["daq", "run", "--design", f"builtin:{name}", "--backend", "comedi", "--duration", "1"]) == 2
 
@@ -131,3 +131,18 @@ def test_the_encoder_limit_follows_max_speed_and_defaults_to_the_plant_s_fastest
                    initial_x_m=d.limits.measured_range[0])
     x = run.measured[: int(np.argmax(run.measured > d.limits.measured_range[1])) + 1]
     assert physical_max_speed(d) >= SPEED_MARGIN * np.max(np.diff(x)) / 1e-3 * (1 - 1e-12)
+
+
+def test_the_default_limit_holds_for_a_plant_whose_input_enters_negated():
+    """The full command is tried in both signs from both ends: a crane whose force enters with a minus sign
+    (and a controller of the opposite sign) gets the same limit as the stock crane, not a collapsed one."""
+    from codegen.daq.emit import physical_max_speed
+
+    text = _text("gantry_crane")
+    flipped = (text.replace('name = "gantry_crane"', 'name = "gantry_reversed"')
+               .replace("(force - b*v", "(-force - b*v").replace("gain = 60.0", "gain = -60.0"))
+    assert flipped.count("(-force - b*v") == 2 and "gain = -60.0" in flipped
+    rev = codegen.design_from_text(flipped)
+    stock = codegen.load_design("builtin:gantry_crane")
+    assert physical_max_speed(rev) == pytest.approx(physical_max_speed(stock), rel=1e-9)
+    assert max_counts_per_period(rev) == max_counts_per_period(stock) > 100

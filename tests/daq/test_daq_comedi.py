@@ -171,6 +171,34 @@ def test_sigterm_to_codegen_daq_run_on_the_card_writes_the_zero_code(tmp_path):
     assert (tmp_path / "fake.log").read_text().split()[1] == f"last={design.actuator.zero_code}"
 
 
+def test_misses_past_the_run_s_end_are_not_counted(tmp_path):
+    """--periods N is N deadlines: a last step that overruns counts only the deadlines of the run."""
+    prog = _fake_program(_design(), tmp_path)
+    p = _run(prog, tmp_path, "--periods", "100", "--load-ns", "3500000")
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["periods"] + s["deadline_misses"] == 100 and s["deadline_misses"] > 50
+
+
+def test_the_jitter_s_effect_on_a_card_that_misses_deadlines(tmp_path):
+    """On a real plant a missed deadline is a command a period late: the effect is still computed."""
+    so = tmp_path / "libfake_comedi.so"
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", str(HERE / "fake_comedi.c"), "-o", str(so)], check=True,
+                   capture_output=True)
+    import sys
+
+    env = {**os.environ, "LD_PRELOAD": str(so), "FAKE_LOG": str(tmp_path / "fake.log")}
+    p = subprocess.run([sys.executable, "-m", "codegen", "daq", "run", "--backend", "comedi", "--device", FAKE,
+                        "--duration", "0.5", "--json", "--priority", "0", "--load-ns", "1500000"],
+                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert r["deadline_misses"] > 0 and r["periods"] + r["deadline_misses"] == 500
+    je = r["jitter_effect"]
+    assert je is not None and je["missed_periods"] == r["deadline_misses"]
+    assert set(je["difference"]) == {"settling_time_s", "overshoot_pct", "max_abs_u", "rms_vibration_accel"}
+
+
 def test_without_the_rights_for_sched_fifo_and_mlockall_the_loop_says_so_and_runs(tmp_path):
     need("setpriv")
     if os.geteuid() != 0:

@@ -136,9 +136,10 @@ def test_sigterm_to_the_command_prints_the_timing_and_exits_1(tmp_path):
     import time
 
     env = dict(os.environ)
+    # busy time in every step: the signal often lands mid-step, when the loop answers before its stop byte
     proc = subprocess.Popen([sys.executable, "-m", "codegen", "daq", "run", "--design", "builtin:gantry_crane",
-                             "--duration", "60", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, cwd=tmp_path)
+                             "--duration", "60", "--json", "--load-ns", "700000"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     time.sleep(8.0)                          # the build is cached by the tests above; the loop is running
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
@@ -146,6 +147,7 @@ def test_sigterm_to_the_command_prints_the_timing_and_exits_1(tmp_path):
     r = json.loads(out)
     assert r["stopped_by"] == "signal" and r["interrupted"] and 0 < r["periods"] < 60000
     assert r["mismatches"] == 0 and r["replayed"] == r["periods"]
+    assert r["stop_code"] == codegen.load_design("builtin:gantry_crane").actuator.zero_code
     assert err.strip().splitlines() == [f"codegen daq: daq run: stopped by a signal after {r['periods']} periods; "
                                         "the loop printed its timing and wrote the actuator's zero code"]
 
