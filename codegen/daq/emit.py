@@ -18,7 +18,7 @@ import numpy as np
 from codegen.design import Design
 from codegen.design.daq_section import DEVICE_PATTERN
 from codegen.emit.render import render_context, template_env
-from codegen.errors import BuildError
+from codegen.errors import BuildError, DesignError, Problem
 from codegen.numeric import FLOAT_TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
 from codegen.tables import controller_tables
@@ -33,8 +33,9 @@ DAQ_RUNTIME = ("cg_daq.h", "cg_daq.c", "cg_daq_sim.c", "cg_daq_comedi.c")
 def check_daq_target(target: str) -> None:
     """The DAQ target runs the float controllers: its references arrive in measured units."""
     if target not in DAQ_TARGETS:
-        raise BuildError(f"target: got {target!r}, expected one of {', '.join(DAQ_TARGETS)} for the Linux DAQ target "
-                         "(a target computer has a floating-point unit; the loop's reference is in measured units)")
+        raise DesignError([Problem("target", target, f"one of {', '.join(DAQ_TARGETS)} for the Linux DAQ target (a "
+                                   "target computer has a floating-point unit; the loop's reference is in measured "
+                                   "units)", argument=True)])
 
 
 SPEED_MARGIN = 2.0          # the default limit is this many times the nominal plant's fastest speed (-)

@@ -72,7 +72,7 @@ def test_every_shipped_design_builds_its_comedi_loop_against_libcomedi(name, tmp
 def test_fixed_point_targets_are_refused_in_one_line(tmp_path, capsys):
     assert main(["build", "--target", "q31", "--daq", "linux", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip() == (
-        "codegen build: target: got 'q31', expected one of float32, float64 for the Linux DAQ target (a target "
+        "codegen build: --target: got 'q31', expected one of float32, float64 for the Linux DAQ target (a target "
         "computer has a floating-point unit; the loop's reference is in measured units)")
     assert not any(tmp_path.iterdir())
 
