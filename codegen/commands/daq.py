@@ -54,21 +54,17 @@ def _dict_line(d: dict | None, fmt: str) -> str:
 
 
 def run(args, out) -> int:
-    import signal
-
     from codegen import api
+    from codegen.commands.signals import sigterm_as_interrupt
     from codegen.errors import VerdictError
 
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, handler)       # SIGTERM stops the run as Ctrl-C does
     design = api.load_design(args.design)
     shaper = None if args.shaper is None else args.shaper == "on"
     try:
-        r = api.daq_run(design, backend=args.backend, target=args.target, scenario=args.scenario,
-                        duration_s=args.duration, amplitude=args.amplitude, shaper=shaper, priority=args.priority,
-                        cpu=args.cpu, load_ns=args.load_ns, device=args.device)
+        with sigterm_as_interrupt():         # SIGTERM stops the run as Ctrl-C does
+            r = api.daq_run(design, backend=args.backend, target=args.target, scenario=args.scenario,
+                            duration_s=args.duration, amplitude=args.amplitude, shaper=shaper,
+                            priority=args.priority, cpu=args.cpu, load_ns=args.load_ns, device=args.device)
     except KeyboardInterrupt:       # before the loop ran (building it, checking it); once it runs, it reports
         raise VerdictError("daq run: interrupted before the loop started") from None
     if args.json:

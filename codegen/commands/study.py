@@ -69,24 +69,17 @@ def _fmt(stats: dict) -> str:
     return text + (f" ({stats['not_settled']} not settled)" if stats.get("not_settled") else "")
 
 
-def _stop_on_sigterm() -> None:
-    """SIGTERM stops a study as Ctrl-C does: the finished chunks kept, one line, exit 1."""
-    import signal
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, handler)
-
-
 def run(args, out) -> int:
     from codegen import api
+    from codegen.commands.signals import sigterm_as_interrupt
 
     design = api.load_design(args.design)
-    _stop_on_sigterm()
-    result = api.study(design, args.samples, params=_params(args.param), shapers=args.shaper or ("none", "design"),
-                       seed=args.seed, scheduler=args.scheduler, workers=args.workers, duration_s=args.duration,
-                       out=args.out, resume=args.resume, chunk_runs=args.chunk_runs, progress=sys.stderr)
+    # SIGTERM stops a study as Ctrl-C does: the finished chunks kept, one line, exit 1
+    with sigterm_as_interrupt():
+        result = api.study(design, args.samples, params=_params(args.param),
+                           shapers=args.shaper or ("none", "design"), seed=args.seed, scheduler=args.scheduler,
+                           workers=args.workers, duration_s=args.duration, out=args.out, resume=args.resume,
+                           chunk_runs=args.chunk_runs, progress=sys.stderr)
     summary = result.summary()
     summary["executor"] = result.executor
     summary["chunk_runs"] = result.chunk_runs

@@ -153,7 +153,12 @@ def test_sigterm_to_the_command_prints_the_timing_and_exits_1(tmp_path):
 
 
 def test_cli_prints_the_verdict_as_json(capsys):
+    import signal
+
+    before = signal.getsignal(signal.SIGTERM)
     assert main(["daq", "run", "--design", "builtin:dc_motor_speed", "--duration", "0.5", "--json"]) == 0
+    # the command's SIGTERM handler is its own: a process that ran it keeps its handler (forks inherit it)
+    assert signal.getsignal(signal.SIGTERM) is before
     r = json.loads(capsys.readouterr().out)
     for key in ("periods", "deadline_misses", "latency_us", "compute_us", "mismatches"):
         assert key in r

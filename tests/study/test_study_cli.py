@@ -18,8 +18,12 @@ BASE = ["study", "--design", "builtin:gantry_crane", "--duration", "2", "--worke
 
 
 def test_summary_and_table(tmp_path, capsys):
+    import signal
+
     out = tmp_path / "runs.csv"
+    before = signal.getsignal(signal.SIGTERM)
     assert main([*BASE, "--samples", "4", "--shaper", "none", "--shaper", "zvd", "--json", "--out", str(out)]) == 0
+    assert signal.getsignal(signal.SIGTERM) is before        # the command's handler did not outlive it
     s = json.loads(capsys.readouterr().out)
     assert set(s["cases"]) == {"none", "zvd"} and s["runs"] == 4 and s["chunk_runs"] == 4
     assert s["axes"]["L"] == {"unit": "m", "distribution": "uniform(0.4, 0.8)", "range": [0.4, 0.8]}
