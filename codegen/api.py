@@ -505,14 +505,8 @@ def simulate(design: Design, scenario: str = "step", *, shaper: bool = False, co
         problems.append(Problem("controller", controller, f"one of {', '.join(KINDS)}", argument=True))
     if variant is not None and variant not in VARIANTS:
         problems.append(Problem("variant", variant, f"one of {', '.join(VARIANTS)}", argument=True))
+    _check_amplitude(design, amplitude_m, "amplitude_m", problems)
     if design.plant_model is not None and design.signals is not None:
-        ref = design.limits.reference_range
-        reach = max(-ref[0], ref[1])
-        unit = design.signals.measured.unit
-        if amplitude_m is not None and not (_finite(amplitude_m) and 0 < amplitude_m <= reach):
-            problems.append(Problem("amplitude_m", amplitude_m,
-                                    f"a number > 0 and <= {reach:g} ({unit}, inside limits.reference_range)",
-                                    argument=True))
         period = design.sampling.control_period_s
         longest = MAX_SIMULATION_STEPS * period
         if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
@@ -543,6 +537,18 @@ def _anti_windup_override(design: Design, mode: str | None, problems: list) -> D
         problems.append(Problem("anti_windup", mode, f"one of {', '.join(ANTI_WINDUP_MODES)}", argument=True))
         return design
     return with_anti_windup(design, mode)
+
+
+def _check_amplitude(design: Design, amplitude, name: str, problems: list) -> None:
+    """A reference amplitude (measured units) must lie inside the design's reference range; a problem named
+    ``name`` when it does not (None: the design's own, not checked)."""
+    if amplitude is None or design.plant_model is None or design.signals is None:
+        return
+    ref = design.limits.reference_range
+    reach = max(-ref[0], ref[1])
+    if not (_finite(amplitude) and 0 < amplitude <= reach):
+        problems.append(Problem(name, amplitude, f"a number > 0 and <= {reach:g} ({design.signals.measured.unit}, "
+                                                 "inside limits.reference_range)", argument=True))
 
 
 def _finite(v: object) -> bool:
@@ -681,12 +687,7 @@ def daq_run(design: Design, *, backend: str = "sim", target: str = "float64", sc
     if duration_s is not None and not (_finite(duration_s) and 0 < duration_s <= longest):
         problems.append(Problem("duration_s", duration_s, f"a number > 0 and <= {longest:.10g} (s: the loop records "
                                                           f"at most {MAX_RECORD_PERIODS - 1} periods)", argument=True))
-    if design.plant_model is not None and design.signals is not None and amplitude is not None:
-        ref = design.limits.reference_range
-        reach = max(-ref[0], ref[1])
-        if not (_finite(amplitude) and 0 < amplitude <= reach):
-            problems.append(Problem("amplitude", amplitude, f"a number > 0 and <= {reach:g} "
-                                    f"({design.signals.measured.unit}, inside limits.reference_range)", argument=True))
+    _check_amplitude(design, amplitude, "amplitude", problems)
     if shaper is not None and not _is_bool(shaper):
         problems.append(Problem("shaper", shaper, "True, False or None", argument=True))
     if shaper and design.shaper is None:
@@ -718,12 +719,9 @@ def daq_library(design: Design, target: str = "float64") -> Path:
     :func:`codegen.daq.abi.load_abi`) or from LabVIEW's Call Library Function Node.
     """
     from codegen.daq.build import build_daq
-    from codegen.daq.emit import DAQ_TARGETS, daq_context, daq_files
+    from codegen.daq.emit import daq_folder
 
-    _design(design)
-    if target not in DAQ_TARGETS:
-        raise DesignError([Problem("target", target, f"one of {', '.join(DAQ_TARGETS)}", argument=True)])
-    return build_daq(daq_files(design, target, generate(design, target)), daq_context(design, target), "library")
+    return build_daq(*daq_folder(_design(design), target), "library")
 
 
 def load_trace(path, *, time: str | None = None, input: str | None = None, outputs=None):

@@ -27,6 +27,18 @@ def generate_or_skip(name: str, target: str) -> tuple[Design, dict[str, bytes]]:
         pytest.skip(f"{name} {target}: refused by the generator: {e}")
 
 
+def without_tables(text: str, prefix: str) -> str:
+    """A design file's text without the tables whose header starts with ``prefix`` (``"[shaper"``: ``[shaper]``
+    and its sub-tables)."""
+    out, skipping = [], False
+    for line in text.splitlines(keepends=True):
+        if line.startswith("["):
+            skipping = line.startswith(prefix)
+        if not skipping:
+            out.append(line)
+    return "".join(out)
+
+
 def event_inputs(design, n: int, seed: int):
     """References and raw sensor readings that provoke every event: NaN and infinite references
     (float targets; the fixed ones get their reject code by the same conversion), references

@@ -10,6 +10,7 @@ Function Node, Python ctypes), and a Makefile.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 
@@ -17,14 +18,13 @@ import numpy as np
 
 from codegen.design import Design
 from codegen.design.daq_section import DEVICE_PATTERN
-from codegen.emit.render import render_context, template_env
+from codegen.emit.render import generate, render_context, template_env
 from codegen.errors import BuildError, DesignError, Problem
 from codegen.numeric import FLOAT_TARGET_NAMES, numeric_target
 from codegen.resources import templates_dir
-from codegen.tables import controller_tables
 
-__all__ = ["DAQ_TARGETS", "DAQ_RUNTIME", "daq_context", "daq_files", "max_counts_per_period", "physical_max_speed",
-           "check_daq_target"]
+__all__ = ["DAQ_TARGETS", "DAQ_RUNTIME", "daq_context", "daq_files", "daq_folder", "max_counts_per_period",
+           "physical_max_speed", "check_daq_target"]
 
 DAQ_TARGETS = FLOAT_TARGET_NAMES     # a target computer has an FPU: the float targets
 DAQ_RUNTIME = ("cg_daq.h", "cg_daq.c", "cg_daq_sim.c", "cg_daq_comedi.c")
@@ -135,11 +135,10 @@ def _triple(ch) -> list[int]:
 
 
 def daq_context(design: Design, target: str, ctx: dict | None = None) -> dict:
-    """The plain data the DAQ templates render (on top of the controller's context)."""
+    """The plain data the DAQ templates render: the controller's context ``ctx`` (computed when not given)
+    and the loop's."""
     check_daq_target(target)
-    t = numeric_target(target, "target")
-    tables = controller_tables(design)
-    ctx = dict(ctx or render_context(design, t.name, tables))
+    ctx = dict(ctx if ctx is not None else render_context(design, numeric_target(target, "target").name))
     daq = design.daq
     adc = design.sensor.kind == "adc"
     comedi = daq.comedi
@@ -165,10 +164,15 @@ def daq_context(design: Design, target: str, ctx: dict | None = None) -> dict:
     }
 
 
-def daq_files(design: Design, target: str, controller_files: dict[str, bytes],
-              ctx: dict | None = None) -> dict[str, bytes]:
-    """Every file of the DAQ folder: the controller's, the loop's runtime, the glue, the ABI, the Makefile."""
-    c = daq_context(design, target, ctx)
+def daq_folder(design: Design, target: str,
+               controller_files: dict[str, bytes] | None = None) -> tuple[dict[str, bytes], dict]:
+    """Every file of the DAQ folder (the controller's, the loop's runtime, the glue, the ABI, the Makefile) and the
+    context they were rendered from (what :func:`codegen.daq.build.build_daq` needs). The controller's files are
+    generated when not given; its context is the one their ``manifest.json`` records, not computed again."""
+    check_daq_target(target)
+    if controller_files is None:
+        controller_files = generate(design, target)
+    c = daq_context(design, target, json.loads(controller_files["manifest.json"])["context"])
     env = template_env()
     text = {
         c["daq_file_c"]: env.get_template("daq/daq_main.c.j2").render(c),
@@ -179,4 +183,9 @@ def daq_files(design: Design, target: str, controller_files: dict[str, bytes],
     folder = templates_dir() / "daq"
     for name in DAQ_RUNTIME:
         text[name] = (folder / name).read_text()
-    return {**controller_files, **{k: v.encode() for k, v in text.items()}}
+    return {**controller_files, **{k: v.encode() for k, v in text.items()}}, c
+
+
+def daq_files(design: Design, target: str, controller_files: dict[str, bytes]) -> dict[str, bytes]:
+    """The files of :func:`daq_folder`."""
+    return daq_folder(design, target, controller_files)[0]

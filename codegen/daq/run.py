@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.daq.build import build_daq
-from codegen.daq.emit import daq_context, daq_files
+from codegen.daq.emit import daq_folder
 from codegen.daq.record import check_layout, read_record
 from codegen.daq.replay import replay_record
 from codegen.design import Design
@@ -191,8 +191,7 @@ def run_daq(design: Design, *, backend: str = "sim", target: str = "float64", sc
 
     Arguments are checked by :func:`codegen.api.daq_run`, which wraps this.
     """
-    files = daq_files(design, target, _controller_files(design, target))
-    ctx = daq_context(design, target)
+    files, ctx = daq_folder(design, target)
     sc = _scenario(design, scenario, duration_s, amplitude)
     shaped = design.shaper is not None if shaper is None else bool(shaper)
     if backend == "sim":
@@ -203,9 +202,3 @@ def run_daq(design: Design, *, backend: str = "sim", target: str = "float64", sc
                       device=device)
     out.update(scenario=sc.name, duration_s=sc.n_steps * sc.period_s, shaper=shaped)
     return out
-
-
-def _controller_files(design: Design, target: str) -> dict[str, bytes]:
-    from codegen.emit.render import generate
-
-    return generate(design, target)

@@ -22,10 +22,11 @@ def calibration_shaper(design: Design, ident: Identification, min_energy: float)
     if not modes:
         return None, ()
     spec = design.shaper
-    types = (spec.types_for(len(modes)) if spec is not None else None) or (
-        (spec.types[0],) * len(modes) if spec is not None else ("zvd",) * len(modes))
-    sd = design_from_modes(modes, types, spec.options if spec is not None else ShaperOptions(),
-                           control_period_s=design.sampling.control_period_s)
+    if spec is None:
+        types, options = ("zvd",) * len(modes), ShaperOptions()
+    else:   # the file's list of types fits its own modes: for another count, its first type on every mode
+        types, options = spec.types_for(len(modes)) or (spec.types[0],) * len(modes), spec.options
+    sd = design_from_modes(modes, types, options, control_period_s=design.sampling.control_period_s)
     return (sd.amplitudes, sd.times), tuple(types)
 
 

@@ -20,6 +20,7 @@ from codegen.design import load_design_text
 from codegen.emit.literals import c_double, c_float
 from codegen.emit.render import api_section, generate, render_context
 from codegen.emit.writer import write_tree
+from shipped import without_tables
 
 ROOT = Path(__file__).resolve().parents[2]
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wshadow", "-Werror",
@@ -36,13 +37,7 @@ def _variant(builtin_text: str, *edits: tuple[str, str]):
 
 def _no_shaper(text: str) -> str:
     """The design text without its [shaper] tables."""
-    out, skipping = [], False
-    for line in text.splitlines(keepends=True):
-        if line.startswith("["):
-            skipping = line.startswith("[shaper")
-        if not skipping:
-            out.append(line)
-    return "".join(out)
+    return without_tables(text, "[shaper")
 
 
 @pytest.fixture(scope="module")

@@ -96,7 +96,7 @@ def test_bad_daq_fields_name_the_field(extra, line):
 def test_the_encoder_limit_follows_max_speed_and_defaults_to_the_plant_s_fastest_speed():
     import math
 
-    from codegen.daq.emit import SPEED_MARGIN, physical_max_speed
+    from codegen.daq.emit import SPEED_MARGIN, _speed_cache, physical_max_speed
 
     fast = codegen.design_from_text(_text() + "\n[daq]\nmax_speed = 2.0\n")
     assert max_counts_per_period(fast) == 400       # 2 m/s * 1 ms / 5 um
@@ -106,7 +106,8 @@ def test_the_encoder_limit_follows_max_speed_and_defaults_to_the_plant_s_fastest
             assert max_counts_per_period(d) == 0
             continue
         v = physical_max_speed(d)
-        assert v > 0 and physical_max_speed(d) == v                      # computed, deterministic
+        _speed_cache.clear()                                             # computed again, not the cached value
+        assert v > 0 and physical_max_speed(d) == v                      # deterministic
         T, upc = d.sampling.control_period_s, d.sensor.units_per_count
         assert max_counts_per_period(d) == math.ceil(v * T / upc)
         assert max_counts_per_period(d) < (1 << (d.sensor.counter_bits - 1)) - 1   # a live check, not the cap

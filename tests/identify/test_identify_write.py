@@ -11,6 +11,7 @@ from codegen import api
 from codegen.cli import main
 from codegen.design import load_design
 from experiments import record
+from shipped import without_tables
 
 
 @pytest.fixture(scope="module")
@@ -59,14 +60,8 @@ def test_write_refusals_are_one_line_and_change_nothing(where, start, tmp_path, 
         before = None
     else:
         text = (resources.files("codegen.design") / "builtin" / "pendulum.toml").read_text()
-        kept, inside = [], False
-        for ln in text.splitlines(keepends=True):
-            if ln.startswith("["):
-                inside = ln.startswith("[shaper")
-            if not inside:
-                kept.append(ln)
         path = tmp_path / "noshaper.toml"
-        path.write_text("".join(kept))
+        path.write_text(without_tables(text, "[shaper"))
         assert load_design(str(path)).shaper is None
         before = path.read_bytes()
         args = ["--design", str(path)]
