@@ -6,7 +6,10 @@ On the paper's pendulum (the design's shaper only, so one closed loop per sample
 processes:
 
 * 1,000 plants x 30 s at 1 kHz: the figure of the issue (the batched float64 reference, what the
-  report's Monte Carlo runs);
+  report's Monte Carlo runs), the loop over periods in C (``firmware_sim/batch_loop.c``), against the
+  same 1,000 plants through the Python loop that preceded it (one kernel call per period, numpy
+  controller: ``simulate_batch(loop="python")``) on the same 2 processes in the same run, and whether
+  their metrics are equal bit for bit;
 * 10^2, 10^3, 10^4 and 10^5 (``--largest``) samples x 3 s: the wall time, the cost per run and that
   cost over the 10^3 case's in the same run (a study that grows linearly keeps it near 1);
 * 10^4 samples x 3 s on a 2-worker Dask LocalCluster against the same on local processes, in the same
@@ -37,6 +40,24 @@ def _run(design, n: int, duration_s: float, scheduler: str = "processes") -> tup
             "ns_per_plant_step": round(wall / (n * steps) * 1e9, 1)}, r.metrics
 
 
+def _baseline(design, metrics_c: np.ndarray, duration_s: float) -> dict:
+    """The study's 1,000 points through the Python loop (the batch before batch_loop.c), on 2 processes."""
+    from codegen.studies.sampling import plan_points
+    from firmware_sim.batch import simulate_batch
+    from firmware_sim.scenarios import make_scenario
+
+    model = design.plant_model
+    plan = plan_points(model.study_axes(), None, metrics_c.shape[0], 1)
+    params = [model.study_point(plan.point(i)) for i in range(plan.runs)]
+    sc = make_scenario("step", period_s=design.sampling.control_period_s, duration_s=duration_s,
+                       amplitude_m=design.simulation.amplitude)
+    t0 = time.perf_counter()
+    r = simulate_batch(design, params, sc, shaper=True, workers=2, loop="python")
+    wall = time.perf_counter() - t0
+    m = np.column_stack([r.settling_time_s, r.overshoot_pct, r.max_abs_u, r.rms_vibration_accel])
+    return {"wall_s": round(wall, 3), "same_metrics": bool(np.array_equal(m, metrics_c, equal_nan=True))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
@@ -44,7 +65,12 @@ def main() -> None:
     ap.add_argument("--no-dask", action="store_true", help="leave out the LocalCluster comparison")
     args = ap.parse_args()
     d = load_design()
-    rows = {"throughput": _run(d, 1000, 30.0)[0], "growth": []}
+    throughput, m_c = _run(d, 1000, 30.0)
+    base = _baseline(d, m_c[0], 30.0)       # the one case: the design's shaper
+    throughput["python_loop_wall_s"] = base["wall_s"]
+    throughput["python_over_c"] = round(base["wall_s"] / throughput["wall_s"], 2)
+    throughput["same_metrics_as_python_loop"] = base["same_metrics"]
+    rows = {"throughput": throughput, "growth": []}
     n = 100
     while n <= args.largest:
         rows["growth"].append(_run(d, n, 3.0)[0])
@@ -62,7 +88,9 @@ def main() -> None:
         print(json.dumps(rows, indent=2))
         return
     t = rows["throughput"]
-    print(f"1,000 plants x 30 s at 1 kHz: {t['wall_s']:.2f} s ({t['ns_per_plant_step']} ns per plant step)")
+    print(f"1,000 plants x 30 s at 1 kHz: {t['wall_s']:.2f} s ({t['ns_per_plant_step']} ns per plant step); the "
+          f"Python loop {t['python_loop_wall_s']:.2f} s ({t['python_over_c']}x), same metrics: "
+          f"{t['same_metrics_as_python_loop']}")
     for g in rows["growth"]:
         print(f"{g['samples']:>7,} x 3 s: {g['wall_s']:8.2f} s, {g['s_per_run'] * 1e3:.2f} ms per run "
               f"({g['cost_per_run_vs_1000']}x the 1,000-sample cost per run)")

@@ -4,11 +4,16 @@ Every plant gets the same reference and its own parameters (the pendulum's
 :class:`PendulumParameters`, or values of a model's parameters); the controller
 is the float64 reference (:class:`~codegen.reference.float_batch.FloatBatchReference`,
 equal column by column to the scalar reference) unless another is given, the
-plants are stepped by the compiled kernel in one call per period (the pendulum's
-own, or the one generated from the model's state equations), and the metrics of
-:mod:`firmware_sim.metrics` are accumulated on the fly on the vibration output so
-that memory does not grow with the run's length. ``workers`` processes split the
-plants between them (fork).
+plants are the compiled kernel (the pendulum's own, or the one generated from the
+model's state equations), and the metrics of :mod:`firmware_sim.metrics` are
+accumulated on the fly on the vibration output so that memory does not grow with
+the run's length. ``workers`` processes split the plants between them (fork).
+
+The loop over the periods runs in C, one call per chunk of plants
+(:mod:`firmware_sim.batch_loop`), wherever that models the loop (the default
+controller, a position encoder, an output code without a direction bit); else,
+or with ``loop="python"``, here in Python with one kernel call per period. The two
+give the same numbers bit for bit (tests/test_batch_loop.py).
 """
 
 from __future__ import annotations
@@ -22,13 +27,17 @@ import numpy as np
 from codegen.design import Design
 from codegen.reference.float_batch import FloatBatchReference
 from codegen.tables import controller_tables
+from firmware_sim import batch_loop
 from firmware_sim.harness import _design_plant, pendulum_signals
 from firmware_sim.metrics import BAND_FRACTION
 from firmware_sim.plant import PlantBatch, SymbolicPlantBatch
 from firmware_sim.scenarios import Scenario
 from firmware_sim.sensors import actuator_model, sensor_model
 
-__all__ = ["BatchResult", "simulate_batch"]
+__all__ = ["BatchResult", "simulate_batch", "LOOPS"]
+
+LOOPS = ("c", "python")
+"""Where :func:`simulate_batch` runs the loop over the periods (see its ``loop``)."""
 
 
 @dataclass
@@ -70,19 +79,15 @@ def _run_job(index: int):
     return _run_chunk(_JOBS[index])
 
 
-def _batch_sensor_and_actuator(design: Design, start: int):
-    """(raws(values, integrals) -> int64 array, needs the integral?, plant_inputs(codes, directions) -> array):
-    the design's sensor and actuator models, vectorized (:mod:`firmware_sim.sensors`)."""
-    sensor = sensor_model(design.sensor, start)
-    actuator = actuator_model(design.actuator)
-    return sensor.raws, sensor.needs_integral, actuator.plant_inputs
-
-
 class _PendulumPlants:
     """The pendulum's batch behind the loop's interface (its numbers as before plant kinds)."""
 
+    vibration_index = 0     # the kernel's lane output: the payload
+    measured_index = 0      # unused: the slider is the state's first element
+
     def __init__(self, params, variant: str, period_s: float, substeps: int):
         self.plants = PlantBatch(params, variant, period_s, substeps)
+        self.kernel, self.coef, self.state = self.plants.kernel, self.plants.coef, self.plants.state
 
     def measured(self) -> np.ndarray:
         return self.plants.state[:, 0]
@@ -109,6 +114,8 @@ class _ModelPlants:
                                          vibration_output=vibration)
         self._measured = measured
         self._vib = self.plants.output_names.index(vibration)
+        self.vibration_index, self.measured_index = self._vib, self.plants.output_names.index(measured)
+        self.kernel, self.coef, self.state = self.plants.kernel, self.plants.coef, self.plants.state
         self._model, self._vibration = model, vibration
 
     def held_ratios(self) -> np.ndarray:
@@ -130,10 +137,12 @@ class _ModelPlants:
 
 
 def _run_chunk(job):
-    design, params, scenario, shaper, substeps, start, model, signals, make_controller = job
+    design, params, scenario, shaper, substeps, start, model, signals, make_controller, loop = job
     n = len(params)
     T = scenario.period_s
-    raws, needs_integral, inputs_of = _batch_sensor_and_actuator(design, start)
+    sensor = sensor_model(design.sensor, start)
+    actuator = actuator_model(design.actuator)
+    raws, needs_integral, inputs_of = sensor.raws, sensor.needs_integral, actuator.plant_inputs
     plants: _PendulumPlants | _ModelPlants
     if model is None or model.symbolic() is None:
         plants = _PendulumPlants(params, design.plant.variant, T, substeps)
@@ -150,34 +159,41 @@ def _run_chunk(job):
     held = plants.held_ratios()
     m_start = [int(round(m.start_s / T)) for m in moves]
     m_until = [min(int(round(m.until_s / T)), scenario.n_steps) for m in moves]
-    last_out = np.full((n, len(moves)), -1, dtype=np.int64)
-    over = np.zeros((n, len(moves)))
-    max_u = np.zeros(n)
-    acc_sq = np.zeros(n)
     refs = scenario.reference_m.tolist()
     move_of_step = np.full(scenario.n_steps, -1, dtype=np.int64)
     for i, (a, b) in enumerate(zip(m_start, m_until)):
         move_of_step[a:b] = i
-    dirs = np.zeros(n, dtype=np.int64)
-    for k in range(scenario.n_steps):
-        if k in schedule:
-            ctrl.set_shaper(schedule[k])
-        codes = ctrl.step(refs[k], raws(plants.measured(), plants.integral() if needs_integral else zeros))
-        force = inputs_of(codes, dirs)
-        pay, acc = plants.step(force)
-        np.maximum(max_u, np.abs(force), out=max_u)
-        acc_sq += acc * acc
-        mi = move_of_step[k]
-        if mi >= 0:
-            mv = moves[mi]
-            size = mv.size_m * held
-            err = pay - mv.after_m * held
-            out = np.abs(err) > BAND_FRACTION * np.abs(size)
-            last_out[out, mi] = k
-            if mv.size_m != 0.0:
-                moved = size != 0.0   # a vibration output that rests where it started has no overshoot
-                np.maximum(over[:, mi], np.where(moved, err * np.sign(size) / np.where(moved, np.abs(size), 1.0)
-                                                 * 100.0, 0.0), out=over[:, mi])
+    if loop == "c" and batch_loop.supports(sensor, actuator, ctrl):
+        last_out, over, max_u, acc_sq = batch_loop.run_loop(
+            plants.kernel, plants.coef, plants.state, period_s=T, substeps=substeps, sensor=sensor,
+            actuator=actuator, ctrl=ctrl, design_key=design.sha256, refs=refs, schedule=schedule,
+            move_of_step=move_of_step, moves=moves, band=BAND_FRACTION, held=held, vib=plants.vibration_index,
+            measured=plants.measured_index)
+    else:
+        last_out = np.full((n, len(moves)), -1, dtype=np.int64)
+        over = np.zeros((n, len(moves)))
+        max_u = np.zeros(n)
+        acc_sq = np.zeros(n)
+        dirs = np.zeros(n, dtype=np.int64)
+        for k in range(scenario.n_steps):
+            if k in schedule:
+                ctrl.set_shaper(schedule[k])
+            codes = ctrl.step(refs[k], raws(plants.measured(), plants.integral() if needs_integral else zeros))
+            force = inputs_of(codes, dirs)
+            pay, acc = plants.step(force)
+            np.maximum(max_u, np.abs(force), out=max_u)
+            acc_sq += acc * acc
+            mi = move_of_step[k]
+            if mi >= 0:
+                mv = moves[mi]
+                size = mv.size_m * held
+                err = pay - mv.after_m * held
+                out = np.abs(err) > BAND_FRACTION * np.abs(size)
+                last_out[out, mi] = k
+                if mv.size_m != 0.0:
+                    moved = size != 0.0   # a vibration output that rests where it started has no overshoot
+                    np.maximum(over[:, mi], np.where(moved, err * np.sign(size) / np.where(moved, np.abs(size), 1.0)
+                                                     * 100.0, 0.0), out=over[:, mi])
     settle = np.full((n, len(moves)), np.nan)
     for i in range(len(moves)):
         lo = last_out[:, i]
@@ -188,7 +204,8 @@ def _run_chunk(job):
 
 def simulate_batch(design: Design, params: list, scenario: Scenario, *, shaper: bool = False,
                    substeps: int | None = None, workers: int = 2, start_count: int | None = None,
-                   plant_model=None, signals=None, controller: Callable | None = None) -> BatchResult:
+                   plant_model=None, signals=None, controller: Callable | None = None,
+                   loop: str = "c") -> BatchResult:
     """Run the closed loop for every parameter set; returns per-plant metrics.
 
     Parameters
@@ -211,7 +228,14 @@ def simulate_batch(design: Design, params: list, scenario: Scenario, *, shaper: 
         ``controller(n)`` -> a batch controller for n plants (``reset(reference, raws)``,
         ``step(reference, raws) -> codes``, ``set_shaper(enabled)``); default the float64
         reference of the design's tables.
+    loop : str
+        ``"c"``: the whole run of a chunk of plants in one C call (:mod:`firmware_sim.batch_loop`) where it
+        models the loop (the default controller, an encoder, an output code without a direction bit),
+        else the Python loop; ``"python"``: the Python loop, one kernel call per period (the same numbers,
+        bit for bit).
     """
+    if loop not in LOOPS:
+        raise ValueError(f"loop: got {loop!r}, expected one of {', '.join(LOOPS)}")
     d_model, d_signals = _design_plant(design)
     model = plant_model if plant_model is not None else d_model
     signals = signals if signals is not None else d_signals
@@ -223,7 +247,7 @@ def simulate_batch(design: Design, params: list, scenario: Scenario, *, shaper: 
     start = design.simulation.encoder_start_count if start_count is None else int(start_count)
     workers = max(1, min(int(workers), len(params)))
     chunks = [list(c) for c in np.array_split(np.arange(len(params)), workers)]
-    jobs = [(design, [params[i] for i in c], scenario, shaper, substeps, start, model, signals, controller)
+    jobs = [(design, [params[i] for i in c], scenario, shaper, substeps, start, model, signals, controller, loop)
             for c in chunks]
     if workers == 1:
         parts = [_run_chunk(jobs[0])]

@@ -39,6 +39,7 @@ import sympy
 from codegen.cbuild import build_module
 from codegen.models import pendulum
 from codegen.models.pendulum import PendulumParameters
+from firmware_sim.loop_kernel import LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
 
 __all__ = ["PlantKernel", "plant_kernel", "PlantBatch", "coefficients", "accelerations", "PlantSimulator",
            "PendulumSimulator", "Recording", "plant_simulator", "SymbolicPlantBatch", "pendulum_output_rows",
@@ -66,6 +67,11 @@ def _h_and_b(variant: str):
     return h, b
 
 
+def _ccode(expr) -> str:
+    """C of a kernel expression: sin and cos are cg_math.h's (vectorizable, the same in every kernel)."""
+    return sympy.ccode(expr, user_functions={"sin": "cg_sin", "cos": "cg_cos"})
+
+
 def _c_source(variant: str) -> str:
     params, q, qd, _, _ = pendulum.symbols()
     names = PendulumParameters.names()
@@ -79,21 +85,21 @@ def _c_source(variant: str) -> str:
     row = [sympy.diff(payload, qi).xreplace(subs) for qi in q]
     temps, reduced = sympy.cse(h, symbols=sympy.numbered_symbols("t"))
     lines = [f"/* generated from the Lagrange derivation of variant '{variant}' */",
-             f"#define NQ {len(q)}", f"#define NP {len(names)}", "#include <math.h>",
-             "static void plant_h(const double *p, const double *q, const double *qd, double *h)", "{"]
+             f"#define NQ {len(q)}", f"#define NP {len(names)}", "#include <math.h>", math_header(),
+             "CG_INLINE void plant_h(const double *p, const double *q, const double *qd, double *h)", "{"]
     for sym, expr in temps:
-        lines.append(f"    const double {sym} = {sympy.ccode(expr)};")
+        lines.append(f"    const double {sym} = {_ccode(expr)};")
     for i, expr in enumerate(reduced):
-        lines.append(f"    h[{i}] = {sympy.ccode(expr)};")
-    lines += ["}", "static void plant_b(const double *p, double *b)", "{", "    (void)p;"]
+        lines.append(f"    h[{i}] = {_ccode(expr)};")
+    lines += ["}", "CG_INLINE void plant_b(const double *p, double *b)", "{", "    (void)p;"]
     for i, expr in enumerate(b):
-        lines.append(f"    b[{i}] = {sympy.ccode(sympy.Float(expr) if expr.is_number else expr)};")
-    lines += ["}", "static void plant_row(const double *p, double *row)", "{", "    (void)p;"]
+        lines.append(f"    b[{i}] = {_ccode(sympy.Float(expr) if expr.is_number else expr)};")
+    lines += ["}", "CG_INLINE void plant_row(const double *p, double *row)", "{", "    (void)p;"]
     for i, expr in enumerate(row):
-        lines.append(f"    row[{i}] = {sympy.ccode(sympy.Float(expr) if expr.is_number else expr)};")
+        lines.append(f"    row[{i}] = {_ccode(sympy.Float(expr) if expr.is_number else expr)};")
     lines.append("}")
     rk4 = (resources.files("firmware_sim") / "rk4.c").read_text()
-    return "\n".join(lines) + "\n" + rk4
+    return "\n".join(lines) + "\n" + rk4 + "\n" + loop_source()
 
 
 @dataclass
@@ -110,7 +116,7 @@ class PlantKernel:
 @cache
 def plant_kernel(variant: str = "paper") -> PlantKernel:
     """Compile (or load from cache) the C plant of a variant."""
-    mod = build_module(f"plant_{variant}", _CDEF, _c_source(variant))
+    mod = build_module(f"plant_{variant}", _CDEF + LOOP_CDEF, _c_source(variant), extra_compile_args=LOOP_FLAGS)
     return PlantKernel(variant, mod.ffi, mod.lib, mod.lib.plant_state_size(), mod.lib.plant_coef_size())
 
 

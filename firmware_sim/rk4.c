@@ -6,9 +6,10 @@
  * generated from the symbolic Lagrange derivation:
  *   #define NQ <coordinates>
  *   #define NP <parameters per plant>
- *   static void plant_h(const double *p, const double *q, const double *qd, double *h);
- *   static void plant_b(const double *p, double *b);
- *   static void plant_row(const double *p, double *row);   payload position = row . q
+ *   CG_INLINE void plant_h(const double *p, const double *q, const double *qd, double *h);
+ *   CG_INLINE void plant_b(const double *p, double *b);
+ *   CG_INLINE void plant_row(const double *p, double *row);   payload position = row . q
+ * (CG_INLINE and the cg_sin the expressions call: cg_math.h, also before this text).
  *
  * Per plant, coef holds the NP physical parameters followed by the NQ x NQ
  * inverse mass matrix (row major). The state is [q, q'] (2 NQ doubles).
@@ -19,7 +20,7 @@
 #define NS (2 * NQ)
 #define NCOEF (NP + NQ * NQ)
 
-static void deriv(const double *coef, const double *s, double force, double *ds)
+CG_INLINE void deriv(const double *coef, const double *s, double force, double *ds)
 {
     double h[NQ], b[NQ], r[NQ];
     const double *minv = coef + NP;
@@ -39,7 +40,7 @@ static void deriv(const double *coef, const double *s, double force, double *ds)
 }
 
 /* One RK4 step; k1 = deriv(s) may be given (the batch output reuses it). */
-static void rk4(double *s, const double *coef, double force, double dt, const double *k1_given)
+CG_INLINE void rk4(double *s, const double *coef, double force, double dt, const double *k1_given)
 {
     double k1[NS], k2[NS], k3[NS], k4[NS], tmp[NS];
     const double half = 0.5 * dt;
@@ -61,7 +62,7 @@ static void rk4(double *s, const double *coef, double force, double dt, const do
 
 /* One control period of one plant under a constant (zero-order-hold) force.
  * If record is not NULL the state at the start of the period is copied there. */
-static void step_with_k1(double *state, const double *coef, double force, double period, int substeps,
+CG_INLINE void step_with_k1(double *state, const double *coef, double force, double period, int substeps,
                          const double *k1)
 {
     const double dt = period / (double)substeps;
@@ -106,6 +107,41 @@ void plant_step_batch_out(int n, double *state, const double *coef, const double
         payload_acc[j] = acc;
         step_with_k1(s, c, force[j], period, substeps, ds);
     }
+}
+
+/* ---- one plant for the batched loop (batch_loop.c, after this text) ---- */
+#define LANE_NS NS
+#define LANE_NC NCOEF
+#define LANE_NY 1
+#define LANE_FIXED_STEP 0
+
+/* The measured signal: the slider position x (m). */
+CG_INLINE double lane_measured(const double *c, const double *s, double u_held, int index)
+{
+    (void)c; (void)u_held; (void)index;
+    return s[0];
+}
+
+/* At the start of the period under u: the payload position (m) into y[0], its acceleration
+ * (m/s^2) into acc, and the state's derivative k1 for the first RK4 stage (as plant_step_batch_out). */
+CG_INLINE void lane_begin(const double *c, const double *s, double u, double *y, double *acc, double *k1)
+{
+    double row[NQ];
+    double pos = 0.0, a = 0.0;
+    deriv(c, s, u, k1);
+    plant_row(c, row);
+    for (int i = 0; i < NQ; ++i) {
+        pos += row[i] * s[i];
+        a += row[i] * k1[NQ + i];
+    }
+    y[0] = pos;
+    *acc = a;
+}
+
+/* One RK4 substep of dt (s); k1 is the first stage's derivative, or NULL to compute it. */
+CG_INLINE void lane_substep(const double *c, double *s, double u, double dt, const double *k1)
+{
+    rk4(s, c, u, dt, k1);
 }
 
 int plant_state_size(void) { return NS; }

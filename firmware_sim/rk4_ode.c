@@ -8,12 +8,14 @@
  * index, p[i] / x[i] / u, never a name from the design file):
  *   #define NX <states>     #define NP <parameters>     #define NY <outputs>
  *   #define NA <0 or 1>     1: the state carries the integral of one output (plant_integrand)
- *   static void plant_f(const double *p, const double *x, double u, double *dx);
- *   static void plant_y(const double *p, const double *x, double u, double *y);
- *   static double plant_integrand(const double *p, const double *x, double u);
- *   static double plant_acc(const double *p, const double *x, double u);
+ *   CG_INLINE void plant_f(const double *p, const double *x, double u, double *dx);
+ *   CG_INLINE void plant_y(const double *p, const double *x, double u, double *y);
+ *   CG_INLINE double plant_integrand(const double *p, const double *x, double u);
+ *   CG_INLINE double plant_acc(const double *p, const double *x, double u);
  *       d^2/dt^2 of output ACC along the flow with u held (the second Lie
  *       derivative of h_ACC by f): the vibration output's acceleration.
+ *
+ * (CG_INLINE and the cg_sin / cg_cos the expressions call: cg_math.h, also before this text.)
  *
  * Per plant, coef holds the NP parameter values in the model's order; the state
  * is [x, integral] (NX + NA doubles). The RK4 step has the same structure and
@@ -24,7 +26,7 @@
 
 #define NS (NX + NA)
 
-static void deriv(const double *coef, const double *s, double u, double *ds)
+CG_INLINE void deriv(const double *coef, const double *s, double u, double *ds)
 {
     plant_f(coef, s, u, ds);
 #if NA
@@ -32,7 +34,7 @@ static void deriv(const double *coef, const double *s, double u, double *ds)
 #endif
 }
 
-static void rk4(double *s, const double *coef, double u, double dt)
+CG_INLINE void rk4(double *s, const double *coef, double u, double dt)
 {
     double k1[NS], k2[NS], k3[NS], k4[NS], tmp[NS];
     const double half = 0.5 * dt;
@@ -48,7 +50,7 @@ static void rk4(double *s, const double *coef, double u, double dt)
     }
 }
 
-static void advance(double *state, const double *coef, double u, double period, int substeps)
+CG_INLINE void advance(double *state, const double *coef, double u, double period, int substeps)
 {
     const double dt = period / (double)substeps;
     for (int k = 0; k < substeps; ++k) {
@@ -101,6 +103,36 @@ void plant_step_batch(int n, double *state, const double *coef, const double *u,
         plant_step(state + (size_t)j * NS, coef + (size_t)j * NP, u[j], period, substeps, NULL,
                    y != NULL ? y + (size_t)j * NY : NULL, acc != NULL ? acc + j : NULL);
     }
+}
+
+/* ---- one plant for the batched loop (batch_loop.c, after this text) ---- */
+#define LANE_NS NS
+#define LANE_NC NP
+#define LANE_NY NY
+#define LANE_FIXED_STEP 0
+
+/* Output `index` at the current state under the held input (what the sensor reads). */
+CG_INLINE double lane_measured(const double *c, const double *s, double u_held, int index)
+{
+    double y[NY];
+    plant_y(c, s, u_held, y);
+    return y[index];
+}
+
+/* At the start of the period under u: the outputs into y (NY) and the vibration output's
+ * acceleration into acc, as plant_step; k1 is zeroed, not used (rk4 computes its first stage). */
+CG_INLINE void lane_begin(const double *c, const double *s, double u, double *y, double *acc, double *k1)
+{
+    for (int i = 0; i < NS; ++i) k1[i] = 0.0;
+    plant_y(c, s, u, y);
+    *acc = plant_acc(c, s, u);
+}
+
+/* One RK4 substep of dt (s). */
+CG_INLINE void lane_substep(const double *c, double *s, double u, double dt, const double *k1)
+{
+    (void)k1;
+    rk4(s, c, u, dt);
 }
 
 int plant_state_size(void) { return NS; }

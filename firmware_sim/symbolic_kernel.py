@@ -44,6 +44,7 @@ from sympy.printing.c import C99CodePrinter
 
 from codegen.cbuild import build_module
 from codegen.models.kinds.base import SymbolicSystem
+from firmware_sim.loop_kernel import LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
 
 __all__ = ["SymbolicKernel", "symbolic_kernel", "kernel_source", "check_expression", "coefficient_vector",
            "check_system", "is_linear", "linear_matrices", "zoh_kernel", "zoh_coefficients", "METHODS"]
@@ -83,6 +84,12 @@ class _Printer(C99CodePrinter):
         # A C int literal overflows past 2^31 (and is an error past 2^63): large ones become doubles.
         value = int(expr)
         return str(value) if abs(value) < 2**31 else repr(float(value))
+
+    def _print_sin(self, expr):
+        return f"cg_sin({self._print(expr.args[0])})"
+
+    def _print_cos(self, expr):
+        return f"cg_cos({self._print(expr.args[0])})"
 
     def _print_Pi(self, expr):
         return repr(math.pi)
@@ -192,7 +199,7 @@ def kernel_source(system: SymbolicSystem, integrate: int | None = None, acc: int
     np_ = max(len(params), 1)    # a model without parameters still gets a one-slot (unused) vector
     lines = ["/* generated from the plant's state equations (firmware_sim/symbolic_kernel.py) */",
              f"#define NX {nx}", f"#define NP {np_}", f"#define NY {ny}", f"#define NA {0 if integrate is None else 1}",
-             "#include <math.h>"]
+             "#include <math.h>", math_header()]
 
     def function(header: str, exprs: list, targets: list[str], ret: str | None = None) -> None:
         temps, reduced = sympy.cse([e.xreplace(subs) for e in exprs], symbols=sympy.numbered_symbols("t"))
@@ -205,17 +212,17 @@ def kernel_source(system: SymbolicSystem, integrate: int | None = None, acc: int
             lines.append(f"    return {ret};")
         lines.append("}")
 
-    function("static void plant_f(const double *p, const double *x, double u, double *dx)", f,
+    function("CG_INLINE void plant_f(const double *p, const double *x, double u, double *dx)", f,
              [f"dx[{i}]" for i in range(nx)])
-    function("static void plant_y(const double *p, const double *x, double u, double *y)", h,
+    function("CG_INLINE void plant_y(const double *p, const double *x, double u, double *y)", h,
              [f"y[{i}]" for i in range(ny)])
     if integrate is not None:
-        function("static double plant_integrand(const double *p, const double *x, double u)", [h[integrate]],
+        function("CG_INLINE double plant_integrand(const double *p, const double *x, double u)", [h[integrate]],
                  ["const double r"], "r")
     a = sympy.Integer(0) if acc is None else _lie(_lie(h[acc], states, f), states, f)
-    function("static double plant_acc(const double *p, const double *x, double u)", [a], ["const double r"], "r")
+    function("CG_INLINE double plant_acc(const double *p, const double *x, double u)", [a], ["const double r"], "r")
     rk4 = (resources.files("firmware_sim") / "rk4_ode.c").read_text()
-    return "\n".join(lines) + "\n" + rk4
+    return "\n".join(lines) + "\n" + rk4 + "\n" + loop_source()
 
 
 @dataclass
@@ -233,7 +240,7 @@ class SymbolicKernel:
 
 @cache
 def _compiled(source: str) -> tuple[Any, Any]:
-    mod = build_module("plant_ode", _CDEF, source)
+    mod = build_module("plant_ode", _CDEF + LOOP_CDEF, source, extra_compile_args=LOOP_FLAGS)
     return mod.ffi, mod.lib
 
 
@@ -323,8 +330,9 @@ def zoh_kernel(system: SymbolicSystem, integrate: int | None = None) -> Symbolic
     """Compile (or load from the cache) the exact ZOH kernel for the sizes of ``system``."""
     nx, ny = len(system.states), len(system.outputs)
     source = "\n".join(["/* exact ZOH stepping of a linear plant (firmware_sim/symbolic_kernel.py) */",
-                        f"#define NX {nx}", f"#define NY {ny}", f"#define NA {0 if integrate is None else 1}", ""])
-    source += (resources.files("firmware_sim") / "zoh.c").read_text()
+                        f"#define NX {nx}", f"#define NY {ny}", f"#define NA {0 if integrate is None else 1}",
+                        math_header(), ""])
+    source += (resources.files("firmware_sim") / "zoh.c").read_text() + "\n" + loop_source()
     ffi, lib = _compiled(source)
     return SymbolicKernel(ffi, lib, lib.plant_state_size(), lib.plant_coef_size(), lib.plant_output_count(),
                           integrate, None)

@@ -5,7 +5,7 @@
  * computed per plant in Python (scipy.linalg.expm). No step-size error and no
  * stability limit from fast poles (a motor's electrical pole at a 1 ms period).
  *
- * Before this text: #define NX, NY, NA (1: the state carries the integral of one
+ * Before this text: cg_math.h (CG_INLINE), #define NX, NY, NA (1: the state carries the integral of one
  * output, folded into Ad and Bd). Per plant, coef holds, row major:
  *   Ad (NS x NS), Bd (NS), C (NY x NX), D (NY), cv A^2 (NX), cv A B (1)
  * the last two giving the vibration output's acceleration  cv (A (A x + B u)).
@@ -17,7 +17,7 @@
 #define NS (NX + NA)
 #define NP (NS * NS + NS + NY * NX + NY + NX + 1)
 
-static void plant_y(const double *coef, const double *s, double u, double *y)
+CG_INLINE void plant_y(const double *coef, const double *s, double u, double *y)
 {
     const double *c = coef + NS * NS + NS;
     const double *d = c + NY * NX;
@@ -28,7 +28,7 @@ static void plant_y(const double *coef, const double *s, double u, double *y)
     }
 }
 
-static double plant_acc(const double *coef, const double *s, double u)
+CG_INLINE double plant_acc(const double *coef, const double *s, double u)
 {
     const double *a2 = coef + NS * NS + NS + NY * NX + NY;
     double acc = 0.0;
@@ -36,7 +36,7 @@ static double plant_acc(const double *coef, const double *s, double u)
     return acc + a2[NX] * u;
 }
 
-static void advance(double *s, const double *coef, double u)
+CG_INLINE void advance(double *s, const double *coef, double u)
 {
     const double *ad = coef;
     const double *bd = coef + NS * NS;
@@ -88,6 +88,32 @@ void plant_step_batch(int n, double *state, const double *coef, const double *u,
         plant_step(state + (size_t)j * NS, coef + (size_t)j * NP, u[j], period, substeps, NULL,
                    y != NULL ? y + (size_t)j * NY : NULL, acc != NULL ? acc + j : NULL);
     }
+}
+
+/* ---- one plant for the batched loop (batch_loop.c, after this text) ---- */
+#define LANE_NS NS
+#define LANE_NC NP
+#define LANE_NY NY
+#define LANE_FIXED_STEP 1     /* one exact step per period, whatever the substeps */
+
+CG_INLINE double lane_measured(const double *c, const double *s, double u_held, int index)
+{
+    double y[NY];
+    plant_y(c, s, u_held, y);
+    return y[index];
+}
+
+CG_INLINE void lane_begin(const double *c, const double *s, double u, double *y, double *acc, double *k1)
+{
+    for (int i = 0; i < NS; ++i) k1[i] = 0.0;
+    plant_y(c, s, u, y);
+    *acc = plant_acc(c, s, u);
+}
+
+CG_INLINE void lane_substep(const double *c, double *s, double u, double dt, const double *k1)
+{
+    (void)dt; (void)k1;
+    advance(s, c, u);
 }
 
 int plant_state_size(void) { return NS; }

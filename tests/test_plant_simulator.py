@@ -17,6 +17,7 @@ import sympy
 from codegen.models.kinds.base import LinearPlant, PlantModel, Signal, SymbolicSystem
 from codegen.uncertain import Parameter
 from firmware_sim.batch import simulate_batch
+from firmware_sim.loop_kernel import math_header
 from firmware_sim.harness import LoopSignals, pendulum_signals, simulate
 from firmware_sim.metrics import move_metrics
 from firmware_sim.plant import (PendulumSimulator, PlantBatch, PlantSimulator, SymbolicPlantBatch,
@@ -302,7 +303,10 @@ def test_batch_equals_single_runs_bit_for_bit(case):
 def test_kernel_c_names_are_indices_and_expressions_are_whitelisted():
     model = crane()
     src = kernel_source(model.symbolic(), integrate=0, acc=1)
+    # the generated part: before the hand-written RK4, without cg_math.h (fixed text of this project)
     generated = src[:src.index("/*\n * Fixed-step RK4")]
+    assert math_header() in generated
+    generated = generated.replace(math_header(), "")
     words = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", generated))
     user = {s.name for s in (*model.states, *model.outputs, *model.parameters)} | {"force"}
     assert not words & (user - {"x"}), words & user                    # "x" is also the C state array

@@ -84,10 +84,11 @@ class FloatBatchReference:
         self.command[:] = 0.0
         self.status[:] = 0
 
-    def step(self, reference: float, encoder_counts: np.ndarray) -> np.ndarray:
-        """One control period for every plant; returns the output codes (int64 array)."""
+    def shared_step(self, reference: float) -> float:
+        """The stages every plant shares, for one period: reference check, shaper and prefilter; returns
+        the prefiltered reference (measured units). :meth:`step` runs it first; the batched C loop
+        (:mod:`firmware_sim.batch_loop`) takes its values for a whole run."""
         c = self.common
-        t = self.tables
         c.status = 0
         r = float(reference)
         if r != r or r in (float("inf"), float("-inf")):
@@ -103,8 +104,13 @@ class FloatBatchReference:
                 c.status |= STATUS_BITS["SHAPER_ON"]
             if c.shaper_settle > 0:
                 c.status |= STATUS_BITS["SHAPER_TRANSIENT"]
-        yf = c.prefilter.step(r)
+        return c.prefilter.step(r)
 
+    def step(self, reference: float, encoder_counts: np.ndarray) -> np.ndarray:
+        """One control period for every plant; returns the output codes (int64 array)."""
+        yf = self.shared_step(reference)
+        c = self.common
+        t = self.tables
         counts = np.asarray(encoder_counts, dtype=np.int64) & self._mask
         delta = ((counts - self.last_count + self._half) & self._mask) - self._half
         self.last_count = counts
