@@ -136,7 +136,9 @@ class _ModelPlants:
         return self.plants.outputs[:, self._vib], self.plants.vibration_accel
 
 
-def _run_chunk(job):
+def _run_chunk(job, final: dict | None = None):
+    """The metrics of one chunk of plants (``final``: receives the controller and the plants as the run
+    leaves them, for the tests that hold the C loop to the Python loop)."""
     design, params, scenario, shaper, substeps, start, model, signals, make_controller, loop = job
     n = len(params)
     T = scenario.period_s
@@ -166,9 +168,11 @@ def _run_chunk(job):
     if loop == "c" and batch_loop.supports(sensor, actuator, ctrl):
         last_out, over, max_u, acc_sq = batch_loop.run_loop(
             plants.kernel, plants.coef, plants.state, period_s=T, substeps=substeps, sensor=sensor,
-            actuator=actuator, ctrl=ctrl, design_key=design.sha256, refs=refs, schedule=schedule,
+            actuator=actuator, ctrl=ctrl, refs=refs, schedule=schedule,
             move_of_step=move_of_step, moves=moves, band=BAND_FRACTION, held=held, vib=plants.vibration_index,
             measured=plants.measured_index)
+        if final is not None:
+            final["c_loop"] = True
     else:
         last_out = np.full((n, len(moves)), -1, dtype=np.int64)
         over = np.zeros((n, len(moves)))
@@ -194,6 +198,9 @@ def _run_chunk(job):
                     moved = size != 0.0   # a vibration output that rests where it started has no overshoot
                     np.maximum(over[:, mi], np.where(moved, err * np.sign(size) / np.where(moved, np.abs(size), 1.0)
                                                      * 100.0, 0.0), out=over[:, mi])
+    if final is not None:
+        final.update(controller=ctrl, plant_state=np.array(plants.state, copy=True), over=over.copy(),
+                     last_out=last_out.copy())
     settle = np.full((n, len(moves)), np.nan)
     for i in range(len(moves)):
         lo = last_out[:, i]

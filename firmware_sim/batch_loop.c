@@ -59,10 +59,17 @@ struct loop_moves {
     double band;                 /* settling band, a fraction of the move's size */
 };
 
-/* numpy's maximum and minimum (NaN propagates; the first operand on a tie). */
-CG_INLINE double np_maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
-CG_INLINE double np_minimum(double a, double b) { return (a <= b || a != a) ? a : b; }
+/* numpy's maximum and minimum (NaN propagates; the second operand on a tie, as numpy's +0/-0). */
+CG_INLINE double np_maximum(double a, double b) { return (a > b || a != a) ? a : b; }
+CG_INLINE double np_minimum(double a, double b) { return (a < b || a != a) ? a : b; }
 CG_INLINE int64_t clamp64(int64_t v, int64_t lo, int64_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* numpy's float64 -> int64 conversion on x86 (astype): truncation, and INT64_MIN for NaN and for values
+ * out of range, where a C cast is undefined (a diverging Monte Carlo plant reaches them). */
+CG_INLINE int64_t to_int64(double f)
+{
+    return (f >= -9223372036854775808.0 && f < 9223372036854775808.0) ? (int64_t)f : INT64_MIN;
+}
 
 /* FloatBatchReference.step for one plant after the shared stages: encoder count -> code. */
 CG_INLINE int64_t controller_step(const struct loop_controller *ct, double yf, int64_t raw, double *z, double *w,
@@ -113,7 +120,7 @@ CG_INLINE int64_t controller_step(const struct loop_controller *ct, double yf, i
         *w = v + ct->aw_gain * (u - v);
     }
     const double code = u * ct->codes_per_unit + ct->code_offset;
-    const int64_t c = code > 0 ? (int64_t)code : 0;
+    const int64_t c = code > 0 ? to_int64(code) : 0;
     return c < ct->max_code ? c : ct->max_code;
 }
 
@@ -169,7 +176,8 @@ LOOP_TARGETS int plant_batch_loop(int blocks, int steps, int substeps, double pe
                 for (int i = 0; i < LANE_NS; ++i) s[i] = S[i * LANES + l];
                 for (int i = 0; i < LANE_NC; ++i) c[i] = C[i * LANES + l];
                 const double x = lane_measured(c, s, U[l], sn->index);
-                const int64_t raw = (sn->start + (int64_t)floor(x * sn->counts_per_unit)) & sn->mask;
+                const int64_t raw = (int64_t)(((uint64_t)sn->start + (uint64_t)to_int64(floor(x * sn->counts_per_unit)))
+                                              & (uint64_t)sn->mask);   /* numpy's int64 wraps; C's signed add may not */
                 const size_t j = (size_t)b * LANES + (size_t)l;
                 const int64_t code = controller_step(ct, yf[k], raw, Z + l, w + j, last_count + j, position + j);
                 const int64_t cc = clamp64(code, 0, ac->max_code);

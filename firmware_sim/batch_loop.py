@@ -6,8 +6,8 @@ the per-plant controller, the actuator, the plant and the metrics of every perio
 blocks of :data:`LANES` plants laid out lane by lane so the plant's arithmetic is vectorized
 across plants. The stages every plant shares (reference check, shaper, prefilter) run once in
 Python (:meth:`FloatBatchReference.shared_step`) and are kept per process for the next chunk of
-the same run. The result is the Python loop's (``loop="python"``), bit for bit (tested on every
-shipped design).
+the same run (keyed by the controller tables' content, the reference and the shaper schedule). The
+result is the Python loop's (``loop="python"``), bit for bit (tested on every shipped design).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def _pad(a: np.ndarray, n_pad: int) -> np.ndarray:
 
 
 def run_loop(kernel, coef: np.ndarray, state: np.ndarray, *, period_s: float, substeps: int, sensor, actuator,
-             ctrl: FloatBatchReference, design_key: str, refs: list, schedule: dict, move_of_step: np.ndarray,
+             ctrl: FloatBatchReference, refs: list, schedule: dict, move_of_step: np.ndarray,
              moves, band: float, held: np.ndarray, vib: int, measured: int):
     """Run the whole scenario for the plants of ``coef`` / ``state`` (rows: plants, in the kernel's layout).
 
@@ -83,15 +83,18 @@ def run_loop(kernel, coef: np.ndarray, state: np.ndarray, *, period_s: float, su
 
     Returns (last_out, over, max_u, acc_sq): the last period each move was outside its band (-1: never) and
     its largest overshoot (%), per plant x move; the largest |plant input| and the sum of the squared
-    vibration acceleration, per plant.
+    vibration acceleration, per plant. ``state`` (rows: plants) and ``ctrl``'s per-plant state (``z``, ``w``,
+    ``last_count``, ``position_counts``) are left where the run ends, as the Python loop leaves them.
     """
     ffi, lib = kernel.ffi, kernel.lib
     n = coef.shape[0]
     blocks = -(-n // LANES)
     n_pad = blocks * LANES
     n_moves = len(moves)
-    key = (design_key, hashlib.sha256(np.asarray(refs, dtype=float).tobytes()).hexdigest(),
-           tuple(sorted(schedule.items())))
+    # The shared stages follow from the tables alone (frozen dataclasses of tuples: their repr is all of them),
+    # the reference and the shaper schedule; ctrl has just been reset like every chunk's.
+    key = (hashlib.sha256(repr(ctrl.tables).encode()).hexdigest(),
+           hashlib.sha256(np.asarray(refs, dtype=float).tobytes()).hexdigest(), tuple(sorted(schedule.items())))
     yf = _shared_sequence(ctrl, key, refs, schedule)
 
     def ptr(ctype: str, a: np.ndarray):
@@ -152,4 +155,10 @@ def run_loop(kernel, coef: np.ndarray, state: np.ndarray, *, period_s: float, su
                          ptr("double *", lane_z), ptr("double *", w), ptr("int64_t *", last_count),
                          ptr("int64_t *", position), ptr("int64_t *", last_out), ptr("double *", over),
                          ptr("double *", max_u), ptr("double *", acc_sq))
+    state[...] = _unlanes(lane_state, n)
+    if sections:
+        ctrl.z[...] = _unlanes(lane_z, n).T.reshape(sections, 2, n)
+    ctrl.w = w[:n].copy()
+    ctrl.last_count = last_count[:n].copy()
+    ctrl.position_counts = position[:n].copy()
     return (_unlanes(last_out, n)[:, :n_moves], _unlanes(over, n)[:, :n_moves], max_u[:n], acc_sq[:n])

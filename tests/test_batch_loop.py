@@ -19,6 +19,7 @@ from antiwindup_designs import pid_design
 from codegen.cbuild import build_module
 from codegen.design import builtin_design_names, load_design
 from codegen.studies.runs import batchable
+from firmware_sim import batch
 from firmware_sim.batch import simulate_batch
 from firmware_sim.batch_loop import LANES
 from firmware_sim.loop_kernel import math_header
@@ -34,17 +35,36 @@ def _points(design, n: int, seed: int):
     return [model.study_point({a.name: rng.uniform(a.min, a.max) for a in model.study_axes()}) for _ in range(n)]
 
 
-def _both(design, params, scenario, shaper: bool):
-    py = simulate_batch(design, params, scenario, shaper=shaper, workers=1, loop="python")
-    c = simulate_batch(design, params, scenario, shaper=shaper, workers=1, loop="c")
+def _run(design, params, scenario, shaper: bool, loop: str, monkeypatch):
+    """simulate_batch on one process, with what its chunk leaves behind: the controller's and the plants'
+    final state, every move's overshoot and last period outside its band, and which loop ran."""
+    final: dict = {}
+    run_chunk = batch._run_chunk
+    with monkeypatch.context() as m:
+        m.setattr(batch, "_run_chunk", lambda job: run_chunk(job, final))
+        result = simulate_batch(design, params, scenario, shaper=shaper, workers=1, loop=loop)
+    return result, final
+
+
+def _both(design, params, scenario, shaper: bool, monkeypatch):
+    py = _run(design, params, scenario, shaper, "python", monkeypatch)
+    c = _run(design, params, scenario, shaper, "c", monkeypatch)
+    assert c[1].get("c_loop") and not py[1].get("c_loop")        # the C loop ran, and only where asked
     return py, c
 
 
 def _assert_same(py, c):
+    (a_res, a_fin), (b_res, b_fin) = py, c
     for f in FIELDS:
-        a, b = getattr(py, f), getattr(c, f)
+        a, b = getattr(a_res, f), getattr(b_res, f)
         assert a.shape == b.shape, f
         assert np.array_equal(a, b, equal_nan=True), (f, a, b)
+    # every move's own figures, and where the run leaves the plants and the controller: bit for bit
+    for key in ("over", "last_out", "plant_state"):
+        assert np.array_equal(a_fin[key], b_fin[key], equal_nan=True), key
+    ca, cb = a_fin["controller"], b_fin["controller"]
+    for attr in ("z", "w", "last_count", "position_counts"):
+        assert np.array_equal(getattr(ca, attr), getattr(cb, attr)), attr
 
 
 def _batched_designs():
@@ -66,33 +86,33 @@ def test_the_batched_designs_are_the_shipped_ones_with_a_plant():
 
 @pytest.mark.parametrize("name", BATCHED)
 @pytest.mark.parametrize("shaper", [False, True])
-def test_c_loop_equals_python_loop_on_every_batched_design(name, shaper):
+def test_c_loop_equals_python_loop_on_every_batched_design(name, shaper, monkeypatch):
     d = load_design(f"builtin:{name}")
     n = 2 * LANES + 3
     sc = make_scenario("step", period_s=d.sampling.control_period_s, duration_s=2.0, amplitude_m=d.simulation.amplitude)
-    py, c = _both(d, _points(d, n, seed=5), sc, shaper)
+    py, c = _both(d, _points(d, n, seed=5), sc, shaper, monkeypatch)
     _assert_same(py, c)
-    assert np.isfinite(c.rms_vibration_accel).all() and (c.max_abs_u > 0).all()
+    assert np.isfinite(c[0].rms_vibration_accel).all() and (c[0].max_abs_u > 0).all()
 
 
 @pytest.mark.parametrize("name,kw", [("square", dict(square_period_s=3.0)), ("operator", dict(toggle_shaper=True))])
-def test_c_loop_equals_python_loop_over_several_moves(name, kw):
+def test_c_loop_equals_python_loop_over_several_moves(name, kw, monkeypatch):
     d = load_design("builtin:pendulum_qft")
     sc = make_scenario(name, period_s=d.sampling.control_period_s, duration_s=30.0 if name == "operator" else 9.0,
                        amplitude_m=0.3, **kw)
     assert len(sc.moves) >= 2 and bool(sc.shaper_schedule) == (name == "operator")
-    py, c = _both(d, _points(d, 5, seed=2), sc, True)
+    py, c = _both(d, _points(d, 5, seed=2), sc, True, monkeypatch)
     _assert_same(py, c)
 
 
 @pytest.mark.parametrize("mode,gain", [("clamp", None), ("back_calculation", 0.3), ("none", None)])
-def test_c_loop_equals_python_loop_when_saturating(mode, gain):
+def test_c_loop_equals_python_loop_when_saturating(mode, gain, monkeypatch):
     extra = f"back_calculation_gain = {gain!r}\n" if gain is not None else ""
     d = pid_design(limit_n=2.0, anti_windup=mode, extra=extra, name=f"pid_{mode}")
     sc = make_scenario("step", period_s=d.sampling.control_period_s, duration_s=4.0, amplitude_m=0.5)
     params = [d.plant.parameters.with_payload(m, scale_inertia=True) for m in (0.1, 0.2, 0.3)]
-    py, c = _both(d, params, sc, False)
-    assert (c.max_abs_u > 0.99 * 2.0).all()    # the command saturated (at the DAC code nearest the limit)
+    py, c = _both(d, params, sc, False, monkeypatch)
+    assert (c[0].max_abs_u > 0.99 * 2.0).all()    # the command saturated (at the DAC code nearest the limit)
     _assert_same(py, c)
 
 

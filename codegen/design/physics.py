@@ -302,8 +302,8 @@ def _check_template_loop(qft, controller: TF, report: Report) -> None:
     if not rs.stable:
         worst = ", ".join(f"{k} = {v:g}" for k, v in rs.worst_plant.items())
         report("controller", controller.to_dict(),
-               f"a controller that stabilizes every plant of the QFT template ({rs.n_unstable} of {rs.n_plants} "
-               f"unstable; worst {worst or 'the plant'}: closed-loop pole real part {rs.max_real_part:.4g} rad/s)")
+               f"a controller that stabilizes every plant of the QFT template ({rs.unstable_text()}; worst "
+               f"{worst or 'the plant'}: closed-loop pole real part {rs.max_real_part:.4g} rad/s)")
 
 
 def check_physics(*, document: Mapping, report: Report, plant=None, plant_model=None, signals=None,

@@ -24,7 +24,9 @@ Schema (units in brackets; defaults after ``=``)::
                                      #       control_effort (limit_db or weight), tracking (lower, upper)
     limit_db = -15.0                 # constant limit [dB]; or weight = { num, den } (|W(jw)|)
     lower = { num, den }             # tracking: alpha(s); upper = beta(s)
-    band_rad_s = [0.1, 10]           # [rad/s], within the design frequencies; default: all of them
+    band_rad_s = [0.1, 10]           # [rad/s], within the design frequencies; default: all of them;
+                                     # "all": at every frequency (not tracking): the dense check then covers
+                                     # the loop's band (codegen.qft.check.loop_band); stability always does
 
     [qft.synthesis]                  # automatic loop shaping (codegen design --loop-shape auto)
     gain = "free"                    # "free" or a fixed number > 0
@@ -279,11 +281,18 @@ def _parse_qft_plant(r: Reader) -> UncertainPlant | None:
 
 
 # ------------------------------------------------------------------ the specs
-def _parse_band(r: Reader, freqs: list[float] | None) -> tuple[float, float] | None | Literal[False]:
-    """The band, or None when absent (default), or False when bad."""
+def _parse_band(r: Reader, freqs: list[float] | None,
+                kind: str) -> tuple[float, float] | None | Literal[False] | Literal["all"]:
+    """The band, or None when absent (default), "all" (every frequency), or False when bad."""
     if not r.has("band_rad_s"):
         r.raw("band_rad_s", default=None)
         return None
+    if r.raw("band_rad_s", default=None) == "all":
+        if kind == "tracking":
+            r.problem("band_rad_s", "all", "[low, high] within the design frequencies (rad/s): tracking holds over "
+                                           "a band, not at every frequency")
+            return False
+        return "all"
     band = r.number_list("band_rad_s", unit="rad/s", min_len=2, max_len=2, gt=0)
     if band is None:
         return False
@@ -326,7 +335,9 @@ def _band_frequencies(band: tuple[float, float], freqs: list[float]) -> np.ndarr
 
 
 def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
-    band = _parse_band(r, freqs)
+    parsed = _parse_band(r, freqs, kind)
+    everywhere = parsed == "all"
+    band = None if parsed == "all" else parsed
     if kind == "tracking":
         lower = read_tf(r.section("lower"))
         upper = read_tf(r.section("upper"))
@@ -359,7 +370,7 @@ def _parse_spec(r: Reader, kind: str, freqs: list[float] | None) -> Spec | None:
     if limit.weight is not None and not _spec_tf_ok(r, "weight", limit.weight, _band_frequencies(band, freqs),
                                                     stable=False):
         return None
-    return Spec(kind, band, limit=limit)
+    return Spec(kind, band, limit=limit, all_frequencies=everywhere)
 
 
 # ------------------------------------------------------------ the structures

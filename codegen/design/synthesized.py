@@ -204,7 +204,7 @@ def _synthesize(design: Design) -> SynthesisRecord:
         failing = [f"{name} margin {c.margin_db:+.3g} dB at {c.frequency_rad_s:.4g} rad/s"
                    for name, c in chk.specs.items() if name != "tracking" and not c.meets]
         if not chk.stability.stable:
-            failing.append(f"{chk.stability.n_unstable} of {chk.stability.n_plants} plants unstable")
+            failing.append(chk.stability.unstable_text())
         if failing:
             problems.append(Problem("controller.source", "synthesized",
                                     f"a [qft] problem whose synthesized G = {_fmt_tf(G)} meets every spec on the "

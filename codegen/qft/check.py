@@ -3,10 +3,12 @@
 Designs tuned only at the design frequencies may violate a spec between them,
 so the check is the truth: each spec is evaluated on a log-spaced grid
 (``problem.check.points_per_decade``, plus the design frequencies and band
-edges) over every plant of the check grid; the worst grid point of each spec is
-then refined by a bounded scalar search between its neighbours. The closed-loop
-poles of every plant decide robust stability; the nominal loop's gain and phase
-margins are computed from polynomials.
+edges) over every plant of the check grid; from the grid's worst points of each
+spec, the worst case is then refined over the continuous parameter box and the
+frequency together (:mod:`codegen.qft.refine`), and the verdict is taken at the
+refined point. The closed-loop poles of every plant decide robust stability, and
+the largest real part is refined over the box the same way; the nominal loop's
+gain and phase margins are computed from polynomials.
 
 Values are closed-loop magnitudes in dB; the margin of a spec is
 ``limit - value`` (dB, >= 0 when met), the minimum over its band and plants.
@@ -19,25 +21,58 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from codegen.lti import TF, as_tf
 from codegen.qft.margins import LoopMargins, implied_margins, loop_margins
 from codegen.qft.problem import QftProblem, Spec, db
+from codegen.qft.refine import START_POINTS, refine_margin, refine_stability
 from codegen.qft.specs import closed_loop_response
 
-__all__ = ["SpecCheck", "RobustStability", "CheckReport", "check_design", "dense_frequencies"]
+__all__ = ["SpecCheck", "RobustStability", "CheckReport", "check_design", "dense_frequencies", "loop_band",
+           "LOOP_BAND_DECADES"]
 
 
-def dense_frequencies(problem: QftProblem, points_per_decade: int | None = None) -> np.ndarray:
-    """The check grid (rad/s): log-spaced over the design frequencies' range, plus them and the band edges."""
+def dense_frequencies(problem: QftProblem, points_per_decade: int | None = None,
+                      band: tuple[float, float] | None = None) -> np.ndarray:
+    """The check grid (rad/s): log-spaced over the design frequencies' range (or ``band``, rad/s, when it
+    is wider: an all-frequency spec's), plus the design frequencies and the band edges."""
     ppd = problem.check.points_per_decade if points_per_decade is None else points_per_decade
     w = problem.frequencies
     lo, hi = float(w[0]), float(w[-1])
+    if band is not None:
+        lo, hi = min(lo, band[0]), max(hi, band[1])
     n = max(2, int(math.ceil(ppd * math.log10(hi / lo))) + 1) if hi > lo else 1
     grid = np.geomspace(lo, hi, n) if n > 1 else np.array([lo])
     edges = [v for s in problem.specs for v in s.band_rad_s]
     return np.unique(np.concatenate([grid, w, edges]))
+
+
+LOOP_BAND_DECADES = 2.0
+"""How far (decades) the check of an all-frequency spec reaches beyond the loop's slowest and fastest
+pole, zero and crossover (and the design frequencies)."""
+
+
+def loop_band(problem: QftProblem, G: TF, F: TF | None = None) -> tuple[float, float]:
+    """The band (rad/s) an all-frequency spec is checked over: from :data:`LOOP_BAND_DECADES` below the
+    smallest to as far above the largest of the design frequencies, the gain crossover of the nominal loop
+    and the magnitudes of every nonzero pole and zero of the nominal plant, G, the sensor and F."""
+    G = as_tf(G, "G")
+    parts = [problem.nominal_plant(), G, problem.sensor] + ([] if F is None else [as_tf(F, "F")])
+    mags = [float(v) for t in parts for r in (t.poles(), t.zeros()) for v in np.abs(r) if v > 0 and math.isfinite(v)]
+    wc = loop_margins(problem.nominal_plant() * G * problem.sensor).crossover_rad_s
+    if math.isfinite(wc) and wc > 0:
+        mags.append(float(wc))
+    w = problem.frequencies
+    lo = min([float(w[0]), *mags]) / 10.0 ** LOOP_BAND_DECADES
+    hi = max([float(w[-1]), *mags]) * 10.0 ** LOOP_BAND_DECADES
+    return lo, hi
+
+
+def _check_band(spec: Spec, band: tuple[float, float]) -> tuple[float, float]:
+    """The band a spec is checked over: its own, widened to ``band`` (the loop's) when it holds at all frequencies."""
+    if not spec.all_frequencies:
+        return spec.band_rad_s
+    return min(spec.band_rad_s[0], band[0]), max(spec.band_rad_s[1], band[1])
 
 
 def _fmt(x):
@@ -52,6 +87,8 @@ class SpecCheck:
     ----------
     name : str
     band_rad_s : tuple of float
+        The band checked (rad/s): the spec's, or for an all-frequency spec that widened to the loop's
+        (:func:`loop_band`).
     worst_db : float
         Closed-loop magnitude (dB) at the worst point (smallest margin) in the band.
     limit_db : float
@@ -61,11 +98,11 @@ class SpecCheck:
     frequency_rad_s : float
         Where the worst point is (rad/s).
     plant_index : int
-        Index of the worst plant in the check grid.
+        Index of the check grid's worst plant (where the grid alone puts the worst case).
     plant : dict
-        Its parameter values.
+        The worst point's parameter values (refined over the box: between the grid's plants).
     meets : bool
-        margin_db >= 0 over the whole band and every plant.
+        margin_db >= 0 at the refined worst point, and no grid point of the band violates the spec.
     side : str or None
         Tracking only: ``"upper"`` (beta) or ``"lower"`` (alpha).
     failing_ranges_rad_s : list of [float, float]
@@ -74,6 +111,8 @@ class SpecCheck:
     extra : dict
         Spec-specific figures: implied margins (stability, output disturbance);
         the spread check of the template without F (tracking).
+    grid_margin_db : float or None
+        The smallest margin on the check grid alone (dB), before the refinement.
     """
 
     name: str
@@ -88,11 +127,12 @@ class SpecCheck:
     side: str | None = None
     failing_ranges_rad_s: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+    grid_margin_db: float | None = None
 
     def to_dict(self) -> dict:
         out = {"band_rad_s": list(self.band_rad_s), "worst_db": _fmt(self.worst_db), "limit_db": _fmt(self.limit_db),
                "margin_db": _fmt(self.margin_db), "frequency_rad_s": _fmt(self.frequency_rad_s),
-               "plant": self.plant, "meets": bool(self.meets),
+               "plant": self.plant, "meets": bool(self.meets), "grid_margin_db": _fmt(self.grid_margin_db),
                "failing_ranges_rad_s": [[float(a), float(b)] for a, b in self.failing_ranges_rad_s]}
         if self.side is not None:
             out["side"] = self.side
@@ -107,12 +147,16 @@ class RobustStability:
     Attributes
     ----------
     stable : bool
-        Every closed-loop pole of every plant in the open left half-plane.
+        Every closed-loop pole of every plant of the grid, and of the refined worst plant, in the open left
+        half-plane.
     max_real_part : float
-        Largest real part of any closed-loop pole (1/s).
+        Largest real part of any closed-loop pole (1/s), refined over the parameter box.
     worst_plant : dict
         Parameters of the plant with that pole.
     n_plants, n_unstable : int
+        Plants of the grid, and how many of them are unstable.
+    grid_max_real_part : float or None
+        The largest real part on the grid alone (1/s), before the refinement.
     """
 
     stable: bool
@@ -120,10 +164,20 @@ class RobustStability:
     worst_plant: dict
     n_plants: int
     n_unstable: int
+    grid_max_real_part: float | None = None
+
+    def unstable_text(self) -> str:
+        """How many plants are unstable, in words: the grid's count, or the refined plant between them."""
+        if self.n_unstable:
+            return f"{self.n_unstable} of {self.n_plants} checked plants unstable"
+        where = ", ".join(f"{k} = {v:.6g}" for k, v in self.worst_plant.items())
+        return (f"a plant between the {self.n_plants} checked ones unstable ({where}: closed-loop pole real part "
+                f"{self.max_real_part:+.3g} 1/s)")
 
     def to_dict(self) -> dict:
         return {"stable": self.stable, "max_pole_real_part": float(self.max_real_part),
-                "worst_plant": self.worst_plant, "plants": self.n_plants, "unstable_plants": self.n_unstable}
+                "worst_plant": self.worst_plant, "plants": self.n_plants, "unstable_plants": self.n_unstable,
+                "grid_max_pole_real_part": _fmt(self.grid_max_real_part)}
 
 
 @dataclass(frozen=True)
@@ -211,19 +265,6 @@ def _margin_fn(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None):
     return fn
 
 
-def _refine(fn, sample, w, j, band):
-    """Minimize the margin between the grid neighbours of w[j], within the band."""
-    lo = max(w[max(j - 1, 0)], band[0])
-    hi = min(w[min(j + 1, len(w) - 1)], band[1])
-    best_w, best = w[j], float(fn(w[j], sample)[0])
-    if hi > lo:
-        res = minimize_scalar(lambda x: float(fn(10.0 ** x, sample)[0]), bounds=(math.log10(lo), math.log10(hi)),
-                              method="bounded", options={"xatol": 1e-7})
-        if res.fun < best:
-            best_w, best = 10.0 ** res.x, float(res.fun)
-    return best_w, best
-
-
 def closed_loop_poles(problem: QftProblem, G: TF, samples: np.ndarray) -> list[np.ndarray]:
     """Roots of dp dg dh + np ng nh for every plant sample."""
     G = as_tf(G, "G")
@@ -237,20 +278,71 @@ def closed_loop_poles(problem: QftProblem, G: TF, samples: np.ndarray) -> list[n
     return out
 
 
-def robust_stability(problem: QftProblem, G: TF, samples: np.ndarray) -> RobustStability:
+def _unstable(poles: np.ndarray) -> bool:
+    """A pole on or right of the imaginary axis (relative to the poles' scale)."""
+    if not poles.size:
+        return False
+    if not np.all(np.isfinite(poles)):
+        return True                         # poles that cannot be computed prove nothing stable
+    return bool(np.max(poles.real) >= -1e-12 * max(1.0, float(np.max(np.abs(poles)))))
+
+
+def robust_stability(problem: QftProblem, G: TF, samples: np.ndarray, *, refine: bool = True) -> RobustStability:
+    """The closed-loop poles of every plant of ``samples``; with ``refine``, the largest real part is then
+    maximized over the parameter box from the :data:`~codegen.qft.refine.START_POINTS` worst plants."""
     poles = closed_loop_poles(problem, G, samples)
     maxre = np.array([np.max(p.real) if p.size else -np.inf for p in poles])
-    scale = np.array([max(1.0, np.max(np.abs(p))) if p.size else 1.0 for p in poles])
-    unstable = maxre >= -1e-12 * scale
+    unstable = np.array([_unstable(p) for p in poles])
     i = int(np.argmax(maxre))
     names = problem.plant.names
-    return RobustStability(stable=not bool(unstable.any()), max_real_part=float(maxre[i]),
-                           worst_plant={n: float(v) for n, v in zip(names, samples[i])},
-                           n_plants=len(samples), n_unstable=int(unstable.sum()))
+    worst, worst_re, stable = samples[i], float(maxre[i]), not bool(unstable.any())
+    if refine and len(samples) and problem.plant.parameters:
+        def max_real(sample):
+            p = closed_loop_poles(problem, G, sample[None, :])[0]
+            return float(np.max(p.real)) if p.size else -math.inf
+
+        order = np.argsort(-maxre, kind="stable")[:START_POINTS]
+        worst, worst_re = refine_stability(max_real, problem.plant.parameters, [samples[k] for k in order])
+        stable = stable and not _unstable(closed_loop_poles(problem, G, worst[None, :])[0])
+    return RobustStability(stable=stable, max_real_part=float(worst_re),
+                           worst_plant={n: float(v) for n, v in zip(names, worst)},
+                           n_plants=len(samples), n_unstable=int(unstable.sum()), grid_max_real_part=float(maxre[i]))
+
+
+def _beyond_band(problem: QftProblem, spec: Spec, G: TF, F: TF, samples: np.ndarray, wide: tuple[float, float],
+                 refine: bool) -> dict:
+    """A banded robust stability spec over the loop's whole band (:func:`loop_band`): a margin of stability is
+    a property of every frequency, so the check gives it as a figure beside the banded verdict."""
+    lo, hi = min(wide[0], spec.band_rad_s[0]), max(wide[1], spec.band_rad_s[1])
+    n = max(2, int(math.ceil(problem.check.points_per_decade * math.log10(hi / lo))) + 1)
+    w = np.unique(np.concatenate([np.geomspace(lo, hi, n), [spec.band_rad_s[0], spec.band_rad_s[1]]]))
+    P = problem.plant.freqresp(samples, w)
+    v = db(closed_loop_response(spec.kind, P, G.freqresp(w), problem.sensor.freqresp(w), F.freqresp(w)))
+    margin = spec.required_limit().db_at(w)[None, :] - v
+    everywhere = np.ones(w.shape, dtype=bool)
+    i, j = _worst(margin, everywhere)
+    point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
+    starts = _starts(margin, everywhere, samples, w) if refine else []
+    if starts:
+        pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, None), problem.plant.parameters, starts, (lo, hi))
+        if ms < mj:
+            point, wj, mj = pt, ws, ms
+    return {"band_rad_s": [float(lo), float(hi)], "margin_db": float(mj), "frequency_rad_s": wj,
+            "plant": {n: float(x) for n, x in zip(problem.plant.names, point)}, "meets": bool(mj >= 0),
+            "note": "the robust stability limit over the loop's whole band (codegen.qft.check.loop_band); the "
+                    "verdict is the band's unless band_rad_s = \"all\""}
+
+
+def _starts(margin: np.ndarray, band: np.ndarray, samples: np.ndarray, w: np.ndarray) -> list:
+    """The worst grid point of each of the START_POINTS plants whose worst margin in the band is smallest."""
+    m = np.where(band[None, :], margin, np.inf)
+    per_plant = np.min(m, axis=1)
+    order = np.argsort(per_plant, kind="stable")[:START_POINTS]
+    return [(samples[k], float(w[int(np.argmin(m[k]))])) for k in order if math.isfinite(per_plant[k])]
 
 
 def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies=None,
-                 samples: np.ndarray | None = None) -> CheckReport:
+                 samples: np.ndarray | None = None, refine: bool = True) -> CheckReport:
     """Evaluate every spec of the problem for the design (G, F) on the dense grid.
 
     Parameters
@@ -264,15 +356,26 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
         Check grid (rad/s); default :func:`dense_frequencies`.
     samples : ndarray, optional
         Plants to check (parameter rows); default the problem's check grid.
+    refine : bool
+        Refine each spec's worst case and the stability over the continuous parameter box
+        (:mod:`codegen.qft.refine`); False: the grid's verdict alone.
+
+    When a spec holds at all frequencies, the report's ``frequencies`` (and ``responses_db``) extend the
+    given or default grid over :func:`loop_band`: they may be longer than ``frequencies``.
 
     Returns
     -------
     CheckReport
     """
     G = as_tf(G, "G")
-    G = as_tf(G, "G")
     F = TF.gain(1.0) if F is None else as_tf(F, "F")
-    w = dense_frequencies(problem) if frequencies is None else np.asarray(frequencies, dtype=float)
+    wide = loop_band(problem, G, F)
+    w = dense_frequencies(problem, band=wide if any(s.all_frequencies for s in problem.specs) else None) \
+        if frequencies is None else np.asarray(frequencies, dtype=float)
+    if frequencies is not None and any(spec.all_frequencies for spec in problem.specs):
+        lo, hi = wide                       # the caller's grid, and the loop's band beyond it
+        n = max(2, int(math.ceil(problem.check.points_per_decade * math.log10(hi / lo))) + 1)
+        w = np.unique(np.concatenate([w, np.geomspace(lo, hi, n)]))
     samples = problem.check_grid() if samples is None else np.atleast_2d(samples)
     names = problem.plant.names
     P = problem.plant.freqresp(samples, w)
@@ -281,7 +384,8 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
     for spec in problem.specs:
         v = db(closed_loop_response(spec.kind, P, Gw, Hw, Fw))
         responses[spec.kind] = v
-        band = spec.in_band(w)
+        checked = _check_band(spec, wide)
+        band = (w >= checked[0] * (1 - 1e-9)) & (w <= checked[1] * (1 + 1e-9))
         extra: dict = {}
         if spec.kind == "tracking":
             lower, upper = spec.tracking_bounds()
@@ -290,8 +394,16 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             margin = np.minimum(up, low)
             i, j = _worst(margin, band)
             side = "upper" if up[i, j] <= low[i, j] else "lower"
-            fn = _margin_fn(problem, spec, G, F, side)
-            wj, mj = _refine(fn, samples[i], w, j, spec.band_rad_s)
+            point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
+            if refine:
+                for sd, sm in (("upper", up), ("lower", low)):
+                    starts = _starts(sm, band, samples, w)
+                    if not starts:
+                        continue
+                    pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, sd), problem.plant.parameters,
+                                               starts, checked)
+                    if ms < mj:
+                        side, point, wj, mj = sd, pt, ws, ms
             limit = (db(upper.freqresp(wj)) if side == "upper" else db(lower.freqresp(wj)))
             value = float(limit - mj) if side == "upper" else float(limit + mj)
             t = db(closed_loop_response("tracking", P, Gw, Hw, None))
@@ -306,21 +418,28 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             spec_limit = spec.required_limit()
             margin = spec_limit.db_at(w)[None, :] - v
             i, j = _worst(margin, band)
-            fn = _margin_fn(problem, spec, G, F, None)
-            wj, mj = _refine(fn, samples[i], w, j, spec.band_rad_s)
+            point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
+            starts = _starts(margin, band, samples, w) if refine else []
+            if starts:
+                pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, None), problem.plant.parameters,
+                                           starts, checked)
+                if ms < mj:
+                    point, wj, mj = pt, ws, ms
             limit = float(spec_limit.db_at(np.array([wj]))[0])
             value = limit - mj
             worst_limit = float(np.max(spec_limit.magnitude(w[band])))
             im = implied_margins(spec.kind, worst_limit)
             if im is not None:
                 extra["implied_margins"] = im
+            if spec.kind == "stability" and not spec.all_frequencies:
+                extra["beyond_band"] = _beyond_band(problem, spec, G, F, samples, wide, refine)
         limit = float(np.asarray(limit).reshape(-1)[0])
         fail = np.any(margin < 0, axis=0)
         specs[spec.kind] = SpecCheck(
-            name=spec.kind, band_rad_s=spec.band_rad_s, worst_db=float(value), limit_db=limit, margin_db=float(mj),
-            frequency_rad_s=float(wj), plant_index=int(i), plant={n: float(x) for n, x in zip(names, samples[i])},
+            name=spec.kind, band_rad_s=checked, worst_db=float(value), limit_db=limit, margin_db=float(mj),
+            frequency_rad_s=float(wj), plant_index=int(i), plant={n: float(x) for n, x in zip(names, point)},
             meets=bool(mj >= 0 and not np.any(fail & band)), side=side, failing_ranges_rad_s=_ranges(fail, w),
-            extra=extra)
+            extra=extra, grid_margin_db=float(np.min(np.where(band[None, :], margin, np.inf))))
     L0 = problem.nominal_plant() * G * problem.sensor
     return CheckReport(problem=problem, G=G, F=F, frequencies=w, samples=samples, specs=specs, responses_db=responses,
-                       stability=robust_stability(problem, G, samples), margins=loop_margins(L0))
+                       stability=robust_stability(problem, G, samples, refine=refine), margins=loop_margins(L0))

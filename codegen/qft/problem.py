@@ -101,6 +101,11 @@ class Spec:
         For every kind but tracking.
     lower, upper : TF or None
         Tracking only: alpha(s) and beta(s), |alpha| <= |closed loop| <= |beta|.
+    all_frequencies : bool
+        The spec holds at every frequency (a file's ``band_rad_s = "all"``): the bounds apply at every
+        design frequency, and the dense check covers the loop's own band
+        (:func:`codegen.qft.check.loop_band`) besides ``band_rad_s``. (A robust stability spec with a
+        band is also checked beyond it, as a figure: ``CheckReport.specs["stability"].extra``.)
     """
 
     kind: str
@@ -108,6 +113,7 @@ class Spec:
     limit: Limit | None = None
     lower: TF | None = None
     upper: TF | None = None
+    all_frequencies: bool = False
 
     def __post_init__(self):
         if self.kind not in SPEC_KINDS:
@@ -120,6 +126,8 @@ class Spec:
         lo, hi = self.band_rad_s
         if not (0 < lo <= hi):
             raise ValueError("band_rad_s must be (low, high) with 0 < low <= high (rad/s)")
+        if self.all_frequencies and self.kind == "tracking":
+            raise ValueError("a tracking spec holds over a band, not at all frequencies")
 
     @property
     def name(self) -> str:
@@ -128,6 +136,8 @@ class Spec:
     def in_band(self, w) -> np.ndarray:
         """Mask of the frequencies ``w`` (rad/s) inside the band (inclusive, 1e-9 relative slack)."""
         w = np.asarray(w, dtype=float)
+        if self.all_frequencies:
+            return np.ones(w.shape, dtype=bool)
         lo, hi = self.band_rad_s
         return (w >= lo * (1 - 1e-9)) & (w <= hi * (1 + 1e-9))
 
@@ -150,6 +160,8 @@ class Spec:
 
     def to_dict(self) -> dict:
         out: dict = {"band_rad_s": list(self.band_rad_s)}
+        if self.all_frequencies:
+            out["all_frequencies"] = True
         if self.kind == "tracking":
             lower, upper = self.tracking_bounds()
             out["lower"] = lower.to_dict()

@@ -49,13 +49,16 @@ __all__ = ["SynthesisResult", "synthesize", "high_frequency_gain_db", "Synthesis
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
-ENGINE_VERSION = 3   # 2: a tracking spec's search margin is at most a third of its allowed spread
+ENGINE_VERSION = 4   # 2: a tracking spec's search margin is at most a third of its allowed spread
                      # 3: shapes ranked by the loosening they need while none is admissible (a search
                      #    whose first population had none could end elsewhere); templates of more
                      #    than codegen.qft.templates.MAX_OUTER_POINTS plants reduced to their outer
                      #    boundary. The shipped designs'
                      #    searches are unchanged (their first populations hold admissible shapes, their
                      #    templates are used whole): their records are re-keyed, their G and F the same.
+                     # 4: every round verified by the refined check (codegen.qft.refine: worst cases over
+                     #    the continuous parameter box), a failing refined plant (not tracking's) added
+                     #    to the next round's plants. The shipped designs' G and F are the same (re-keyed).
 
 # Objective values: log10 of the gain (well below 100) for an admissible shape. While the search has
 # met no admissible shape: 100 + the ladder position of the loosening a shape needs, 200 when no rung
@@ -86,7 +89,7 @@ def worst_failure(chk: CheckReport) -> dict | None:
     """The worst failure of a dense check (see :meth:`SynthesisResult.worst`), None when it meets all."""
     if not chk.stability.stable:
         return {"spec": "stability", "unstable_plants": int(chk.stability.n_unstable),
-                "plants": int(chk.stability.n_plants)}
+                "plants": int(chk.stability.n_plants), "text": chk.stability.unstable_text()}
     fails = []
     for name, c in chk.specs.items():
         if name == "tracking":
@@ -206,7 +209,7 @@ class SynthesisResult:
         if worst is None:
             return None
         if worst["spec"] == "stability" and "unstable_plants" in worst:
-            what = f"{worst['unstable_plants']} of {worst['plants']} checked plants' closed loops are unstable"
+            what = worst["text"]
         else:
             what = (f"{worst['spec']} misses by {-worst['margin_db']:.3g} dB at {worst['frequency_rad_s']:.4g} rad/s"
                     + {"spread": " (of the closed-loop spread)", "with_prefilter": " (with the prefilter)"}.get(
@@ -227,7 +230,9 @@ class SynthesisResult:
         """The check's worst failure: ``{"spec", "margin_db", "frequency_rad_s", "of"}`` (margin < 0 dB: by
         how much it misses; ``of``: ``"spread"``, the closed-loop spread of tracking without F,
         ``"with_prefilter"``, tracking with F, or ``"response"``), ``{"spec": "stability",
-        "unstable_plants", "plants"}`` when some plant's loop is unstable, None when every spec is met."""
+        "unstable_plants", "plants", "text"}`` when some plant's loop is unstable (``unstable_plants`` of the
+        grid; 0 when only a plant between them, refined over the box, is: ``text`` says which), None when
+        every spec is met."""
         return worst_failure(self.check)
 
     def plot(self, bounds=None):
@@ -471,7 +476,7 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
                                  f"qft.synthesis.root_range_rad_s, free the gain or enrich the structure", why)
         G = model.to_tf(x, k)
         chk = check_design(problem, G, TF.gain(1.0), frequencies=w_dense, samples=check_samples)
-        new_f, new_p = _failures(chk, w_dense)
+        new_f, new_p = _failures(chk, chk.frequencies)
         new_f = [f for f in new_f if min(abs(math.log10(f / g)) for g in freqs) > 1e-6]
         margins = [c.margin_db for n, c in chk.specs.items() if n != "tracking"]
         if "tracking" in chk.specs:
@@ -485,6 +490,17 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
             break                           # more constraints cannot make a shape that needs loosening admissible
         grid_plants = {_point_key(s) for s in samples}
         extra_plants = [check_samples[i] for i in set(new_p) if _point_key(check_samples[i]) not in grid_plants]
+        # The refined worst points lie between the check grid's plants: a failing one constrains from then on.
+        # (Not tracking's: the rounds verify G with F = 1, and judge tracking by the template's spread.)
+        names = problem.plant.names
+        refined = [np.array([c.plant[n] for n in names]) for k, c in chk.specs.items()
+                   if k != "tracking" and not c.meets]
+        if not chk.stability.stable:
+            refined.append(np.array([chk.stability.worst_plant[n] for n in names]))
+        for r in refined:
+            key = _point_key(r)
+            if key not in grid_plants and all(_point_key(e) != key for e in extra_plants):
+                extra_plants.append(r)
         newly_kept = set()
         if lp.reduced:
             for i in set(new_p):

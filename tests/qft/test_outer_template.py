@@ -137,5 +137,5 @@ def test_a_failing_plant_the_reduction_left_out_constrains_from_then_on(monkeypa
     result = synthesize(problem, design_prefilter_too=False)
     n = len(problem.plant_grid())
     assert len(result.rounds) >= 2, result.rounds
-    assert any(k and max(k) < n for k in kept)              # grid plants, not only appended ones, were kept
+    assert any(i < n for k in kept for i in k)              # grid plants, not only appended ones, were kept
     assert result.rounds[-1]["worst_verified_margin_db"] >= 0.0, result.rounds

@@ -1,0 +1,125 @@
+"""The worst case of a spec over the continuous parameter box, not only the check grid.
+
+The dense check (:mod:`codegen.qft.check`) evaluates every spec on a grid of plants and
+frequencies; a spec can still be violated between the grid's plants. From the grid's worst
+points, :func:`refine_margin` runs a bounded local minimization of the spec's margin (dB) over
+the uncertain parameters and the frequency together (L-BFGS-B on the box scaled to [0, 1] and
+log10 of the frequency over the band), and :func:`refine_stability` maximizes the largest real
+part of the closed-loop poles over the box. The refined point is what the check reports and what
+its verdict is taken at; it is never better than the grid's worst (the grid point is kept when the
+search finds nothing lower).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import minimize
+
+__all__ = ["refine_margin", "refine_stability", "START_POINTS"]
+
+START_POINTS = 3
+"""Grid points (of distinct plants) each refinement starts from: the worst ones."""
+
+_OPTIONS = {"maxiter": 60, "ftol": 1e-12, "gtol": 1e-10}
+
+
+class _Box:
+    """The uncertain parameters scaled to [0, 1]; the fixed ones stay at their values."""
+
+    def __init__(self, parameters):
+        self.lo = np.array([p.min for p in parameters], dtype=float)
+        self.hi = np.array([p.max for p in parameters], dtype=float)
+        self.free = self.hi > self.lo
+
+    def to_unit(self, sample: np.ndarray) -> np.ndarray:
+        return (sample[self.free] - self.lo[self.free]) / (self.hi[self.free] - self.lo[self.free])
+
+    def sample(self, unit: np.ndarray, template: np.ndarray) -> np.ndarray:
+        out = np.array(template, dtype=float)
+        x = np.clip(unit, 0.0, 1.0)
+        out[self.free] = self.lo[self.free] + x * (self.hi[self.free] - self.lo[self.free])
+        return out
+
+
+def refine_margin(fn: Callable, parameters, starts: Sequence[tuple[np.ndarray, float]],
+                  band: tuple[float, float]) -> tuple[np.ndarray, float, float]:
+    """The smallest margin (dB) found from ``starts`` over the parameter box and ``band``.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(w, sample) -> margin`` (dB, array over ``w``) for one plant's parameter row.
+    parameters : sequence of Parameter
+        The plant's parameters (ranges in their units).
+    starts : sequence of (sample, w)
+        Grid points to start from: a parameter row and a frequency (rad/s) inside ``band``.
+    band : (low, high)
+        The spec's band (rad/s).
+
+    Returns
+    -------
+    (sample, w, margin): the worst point found and its margin (dB).
+    """
+    box = _Box(parameters)
+    lo, hi = math.log10(band[0]), math.log10(band[1])
+    span = hi - lo
+    best = None
+    for sample, w in starts:
+        sample = np.asarray(sample, dtype=float)
+        m0 = float(fn(np.array([w]), sample)[0])
+        if best is None or m0 < best[2]:
+            best = (sample, float(w), m0)
+        if span <= 0 and not box.free.any():
+            continue
+
+        def objective(x, sample=sample):
+            u = x[:-1]
+            wv = 10.0 ** (lo + np.clip(x[-1], 0.0, 1.0) * span) if span > 0 else band[0]
+            v = float(fn(np.array([wv]), box.sample(u, sample))[0])
+            # +inf: nothing to violate there; -inf or NaN (a pole of the response on the axis): a violation
+            return v if math.isfinite(v) else (1e6 if v > 0 else -1e6)
+
+        x0 = np.concatenate([box.to_unit(sample), [((math.log10(w) - lo) / span) if span > 0 else 0.0]])
+        bounds = [(0.0, 1.0)] * len(x0)
+        if span <= 0:
+            bounds[-1] = (0.0, 0.0)
+        res = minimize(objective, x0, method="L-BFGS-B", bounds=bounds, options=_OPTIONS)
+        if res.fun < best[2]:
+            x = np.clip(res.x, 0.0, 1.0)
+            wv = 10.0 ** (lo + x[-1] * span) if span > 0 else band[0]
+            sv = box.sample(x[:-1], sample)
+            best = (sv, float(wv), float(fn(np.array([wv]), sv)[0]))
+    assert best is not None, "no start point"
+    return best
+
+
+def refine_stability(max_real: Callable, parameters, starts: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
+    """The largest closed-loop pole real part (1/s) found from ``starts`` over the parameter box.
+
+    ``max_real(sample) -> float`` for one parameter row. Returns (sample, max real part).
+    """
+    box = _Box(parameters)
+    best = None
+    for sample in starts:
+        sample = np.asarray(sample, dtype=float)
+        v0 = float(max_real(sample))
+        if best is None or v0 > best[1]:
+            best = (sample, v0)
+        if not box.free.any():
+            continue
+
+        def objective(u, sample=sample):
+            v = float(max_real(box.sample(u, sample)))
+            # -inf (no closed-loop pole): the least unstable; NaN (poles not computable): the most
+            return -v if math.isfinite(v) else (1e6 if v < 0 else -1e6)
+
+        res = minimize(objective, box.to_unit(sample), method="L-BFGS-B", bounds=[(0.0, 1.0)] * int(box.free.sum()),
+                       options=_OPTIONS)
+        if -res.fun > best[1]:
+            sv = box.sample(np.clip(res.x, 0.0, 1.0), sample)
+            best = (sv, float(max_real(sv)))
+    assert best is not None, "no start point"
+    return best
