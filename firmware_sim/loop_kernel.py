@@ -43,6 +43,9 @@ def math_header() -> str:
     return (resources.files("firmware_sim") / "cg_math.h").read_text()
 
 
-def loop_source() -> str:
-    """``batch_loop.c`` (after the kernel's own text)."""
-    return (resources.files("firmware_sim") / "batch_loop.c").read_text()
+def loop_source(*, state_equations: bool = False) -> str:
+    """``batch_loop.c`` (after the kernel's own text), with ``lane_outputs.c`` before it for a kernel of
+    state equations (``rk4_ode.c``, ``zoh.c``: their outputs and acceleration come from plant_y and plant_acc)."""
+    folder = resources.files("firmware_sim")
+    lanes = (folder / "lane_outputs.c").read_text() + "\n" if state_equations else ""
+    return lanes + (folder / "batch_loop.c").read_text()

@@ -105,28 +105,11 @@ void plant_step_batch(int n, double *state, const double *coef, const double *u,
     }
 }
 
-/* ---- one plant for the batched loop (batch_loop.c, after this text) ---- */
+/* ---- one plant for the batched loop (lane_outputs.c and batch_loop.c, after this text) ---- */
 #define LANE_NS NS
 #define LANE_NC NP
 #define LANE_NY NY
 #define LANE_FIXED_STEP 0
-
-/* Output `index` at the current state under the held input (what the sensor reads). */
-CG_INLINE double lane_measured(const double *c, const double *s, double u_held, int index)
-{
-    double y[NY];
-    plant_y(c, s, u_held, y);
-    return y[index];
-}
-
-/* At the start of the period under u: the outputs into y (NY) and the vibration output's
- * acceleration into acc, as plant_step; k1 is zeroed, not used (rk4 computes its first stage). */
-CG_INLINE void lane_begin(const double *c, const double *s, double u, double *y, double *acc, double *k1)
-{
-    for (int i = 0; i < NS; ++i) k1[i] = 0.0;
-    plant_y(c, s, u, y);
-    *acc = plant_acc(c, s, u);
-}
 
 /* One RK4 substep of dt (s). */
 CG_INLINE void lane_substep(const double *c, double *s, double u, double dt, const double *k1)

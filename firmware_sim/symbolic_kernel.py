@@ -222,7 +222,7 @@ def kernel_source(system: SymbolicSystem, integrate: int | None = None, acc: int
     a = sympy.Integer(0) if acc is None else _lie(_lie(h[acc], states, f), states, f)
     function("CG_INLINE double plant_acc(const double *p, const double *x, double u)", [a], ["const double r"], "r")
     rk4 = (resources.files("firmware_sim") / "rk4_ode.c").read_text()
-    return "\n".join(lines) + "\n" + rk4 + "\n" + loop_source()
+    return "\n".join(lines) + "\n" + rk4 + "\n" + loop_source(state_equations=True)
 
 
 @dataclass
@@ -332,7 +332,7 @@ def zoh_kernel(system: SymbolicSystem, integrate: int | None = None) -> Symbolic
     source = "\n".join(["/* exact ZOH stepping of a linear plant (firmware_sim/symbolic_kernel.py) */",
                         f"#define NX {nx}", f"#define NY {ny}", f"#define NA {0 if integrate is None else 1}",
                         math_header(), ""])
-    source += (resources.files("firmware_sim") / "zoh.c").read_text() + "\n" + loop_source()
+    source += (resources.files("firmware_sim") / "zoh.c").read_text() + "\n" + loop_source(state_equations=True)
     ffi, lib = _compiled(source)
     return SymbolicKernel(ffi, lib, lib.plant_state_size(), lib.plant_coef_size(), lib.plant_output_count(),
                           integrate, None)

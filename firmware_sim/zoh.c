@@ -90,25 +90,11 @@ void plant_step_batch(int n, double *state, const double *coef, const double *u,
     }
 }
 
-/* ---- one plant for the batched loop (batch_loop.c, after this text) ---- */
+/* ---- one plant for the batched loop (lane_outputs.c and batch_loop.c, after this text) ---- */
 #define LANE_NS NS
 #define LANE_NC NP
 #define LANE_NY NY
 #define LANE_FIXED_STEP 1     /* one exact step per period, whatever the substeps */
-
-CG_INLINE double lane_measured(const double *c, const double *s, double u_held, int index)
-{
-    double y[NY];
-    plant_y(c, s, u_held, y);
-    return y[index];
-}
-
-CG_INLINE void lane_begin(const double *c, const double *s, double u, double *y, double *acc, double *k1)
-{
-    for (int i = 0; i < NS; ++i) k1[i] = 0.0;
-    plant_y(c, s, u, y);
-    *acc = plant_acc(c, s, u);
-}
 
 CG_INLINE void lane_substep(const double *c, double *s, double u, double dt, const double *k1)
 {

@@ -116,6 +116,27 @@ def test_c_loop_equals_python_loop_when_saturating(mode, gain, monkeypatch):
     _assert_same(py, c)
 
 
+def test_c_loop_equals_python_loop_on_a_plant_stepped_exactly(monkeypatch):
+    """The ZOH kernel's lanes (zoh.c): the dc motor, a linear plant, with its output code made unsigned
+    (centred PWM) and its speed read by a plain encoder so that the batch runs it (an equality test of
+    the loop, not a sensible sensor)."""
+    from importlib import resources
+
+    from codegen.design import load_design_text
+    from firmware_sim.plant import SymbolicPlantBatch
+
+    text = (resources.files("codegen.design") / "builtin" / "dc_motor_speed.toml").read_text()
+    assert 'kind = "encoder_speed"' in text and 'direction = "sign_bit"' in text
+    text = text.replace('kind = "encoder_speed"', 'kind = "encoder"').replace('direction = "sign_bit"',
+                                                                            'direction = "centred"')
+    d = load_design_text(text.encode(), "<test:dc_motor_zoh>")
+    assert batchable(d)
+    assert SymbolicPlantBatch(d.plant_model, [{}], d.sampling.control_period_s).method == "zoh"
+    sc = make_scenario("step", period_s=d.sampling.control_period_s, duration_s=2.0, amplitude_m=d.simulation.amplitude)
+    py, c = _both(d, _points(d, LANES + 1, seed=4), sc, False, monkeypatch)
+    _assert_same(py, c)
+
+
 def test_an_unknown_loop_is_refused():
     d = load_design("builtin:pendulum")
     sc = make_scenario("step", period_s=d.sampling.control_period_s, duration_s=0.1, amplitude_m=0.1)

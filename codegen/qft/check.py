@@ -250,12 +250,14 @@ def _ranges(fail: np.ndarray, w: np.ndarray) -> list:
 
 
 def _margin_fn(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None):
-    """margin(w, plant_samples) in dB, for refinement at one plant."""
+    """margin(w, samples) in dB at the points (w[i], samples[i]) (the refinement evaluates a point and its
+    finite-difference neighbours in one call)."""
     H = problem.sensor
 
-    def fn(w, sample):
+    def fn(w, samples):
         w = np.atleast_1d(np.asarray(w, dtype=float))
-        P = problem.plant.freqresp(sample[None, :], w)
+        samples = np.atleast_2d(samples)
+        P = np.diagonal(problem.plant.freqresp(samples, w))[None, :]     # P of plant i at w[i]
         v = db(closed_loop_response(spec.kind, P, G.freqresp(w), H.freqresp(w), F.freqresp(w)))[0]
         if spec.kind == "tracking":
             lower, upper = spec.tracking_bounds()

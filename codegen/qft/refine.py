@@ -24,6 +24,7 @@ START_POINTS = 3
 """Grid points (of distinct plants) each refinement starts from: the worst ones."""
 
 _OPTIONS = {"maxiter": 60, "ftol": 1e-12, "gtol": 1e-10}
+_STEP = 1e-7        # finite-difference step on the box scaled to [0, 1] (and log w over the band)
 
 
 class _Box:
@@ -51,7 +52,7 @@ def refine_margin(fn: Callable, parameters, starts: Sequence[tuple[np.ndarray, f
     Parameters
     ----------
     fn : callable
-        ``fn(w, sample) -> margin`` (dB, array over ``w``) for one plant's parameter row.
+        ``fn(w, samples) -> margin`` (dB) at the points (``w[i]`` rad/s, parameter row ``samples[i]``).
     parameters : sequence of Parameter
         The plant's parameters (ranges in their units).
     starts : sequence of (sample, w)
@@ -67,31 +68,38 @@ def refine_margin(fn: Callable, parameters, starts: Sequence[tuple[np.ndarray, f
     lo, hi = math.log10(band[0]), math.log10(band[1])
     span = hi - lo
     best = None
+
+    def point(x, sample):
+        """(w, parameter row) of a scaled point x = (free parameters in [0, 1], log w in [0, 1])."""
+        return (10.0 ** (lo + float(np.clip(x[-1], 0.0, 1.0)) * span) if span > 0 else band[0],
+                box.sample(x[:-1], sample))
+
     for sample, w in starts:
         sample = np.asarray(sample, dtype=float)
-        m0 = float(fn(np.array([w]), sample)[0])
+        m0 = float(fn(np.array([w]), sample[None, :])[0])
         if best is None or m0 < best[2]:
             best = (sample, float(w), m0)
         if span <= 0 and not box.free.any():
             continue
 
-        def objective(x, sample=sample):
-            u = x[:-1]
-            wv = 10.0 ** (lo + np.clip(x[-1], 0.0, 1.0) * span) if span > 0 else band[0]
-            v = float(fn(np.array([wv]), box.sample(u, sample))[0])
+        def value_and_gradient(x, sample=sample):
+            # x and its forward (backward at an upper bound) neighbours in one evaluation
+            h = np.where(x + _STEP <= 1.0, _STEP, -_STEP)
+            xs = np.vstack([x, x + np.diag(h)])
+            pts = [point(xi, sample) for xi in xs]
+            v = fn(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
             # +inf: nothing to violate there; -inf or NaN (a pole of the response on the axis): a violation
-            return v if math.isfinite(v) else (1e6 if v > 0 else -1e6)
+            v = np.where(np.isfinite(v), v, np.where(v > 0, 1e6, -1e6))
+            return float(v[0]), (v[1:] - v[0]) / h
 
         x0 = np.concatenate([box.to_unit(sample), [((math.log10(w) - lo) / span) if span > 0 else 0.0]])
         bounds = [(0.0, 1.0)] * len(x0)
         if span <= 0:
             bounds[-1] = (0.0, 0.0)
-        res = minimize(objective, x0, method="L-BFGS-B", bounds=bounds, options=_OPTIONS)
+        res = minimize(value_and_gradient, x0, jac=True, method="L-BFGS-B", bounds=bounds, options=_OPTIONS)
         if res.fun < best[2]:
-            x = np.clip(res.x, 0.0, 1.0)
-            wv = 10.0 ** (lo + x[-1] * span) if span > 0 else band[0]
-            sv = box.sample(x[:-1], sample)
-            best = (sv, float(wv), float(fn(np.array([wv]), sv)[0]))
+            wv, sv = point(np.clip(res.x, 0.0, 1.0), sample)
+            best = (sv, float(wv), float(fn(np.array([wv]), sv[None, :])[0]))
     assert best is not None, "no start point"
     return best
 
