@@ -16,7 +16,7 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 __all__ = ["refine_margin", "refine_stability", "START_POINTS"]
 
@@ -101,6 +101,23 @@ def refine_margin(fn: Callable, parameters, starts: Sequence[tuple[np.ndarray, f
             wv, sv = point(np.clip(res.x, 0.0, 1.0), sample)
             best = (sv, float(wv), float(fn(np.array([wv]), sv[None, :])[0]))
     assert best is not None, "no start point"
+    return _polish_frequency(fn, best, lo, hi)
+
+
+def _polish_frequency(fn: Callable, best: tuple, lo: float, hi: float) -> tuple[np.ndarray, float, float]:
+    """The worst frequency at the worst plant to 1e-10 of a decade (a bounded scalar search within a hundredth
+    of a decade): the box search's finite differences place it only to about 1e-7."""
+    sample, w, m = best
+    if hi <= lo:
+        return best
+    x = math.log10(w)
+    a, b = max(lo, x - 0.01), min(hi, x + 0.01)
+    if b <= a:
+        return best
+    res = minimize_scalar(lambda t: float(fn(np.array([10.0 ** t]), sample[None, :])[0]), bounds=(a, b),
+                          method="bounded", options={"xatol": 1e-10})
+    if res.success and math.isfinite(res.fun) and res.fun <= m:
+        return sample, float(10.0 ** res.x), float(res.fun)
     return best
 
 
