@@ -21,6 +21,7 @@ from __future__ import annotations
 import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,7 +80,26 @@ def _run_job(index: int):
     return _run_chunk(_JOBS[index])
 
 
-class _PendulumPlants:
+class _KernelView:
+    """What the C loop (:func:`firmware_sim.batch_loop.run_loop`) takes of a batch: its compiled kernel, the
+    coefficient rows and the state rows (the batch's own arrays, stepped in place)."""
+
+    plants: Any        # PlantBatch or SymbolicPlantBatch (each subclass its own)
+
+    @property
+    def kernel(self):
+        return self.plants.kernel
+
+    @property
+    def coef(self) -> np.ndarray:
+        return self.plants.coef
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.plants.state
+
+
+class _PendulumPlants(_KernelView):
     """The pendulum's batch behind the loop's interface (its numbers as before plant kinds)."""
 
     vibration_index = 0     # the kernel's lane output: the payload
@@ -87,7 +107,6 @@ class _PendulumPlants:
 
     def __init__(self, params, variant: str, period_s: float, substeps: int):
         self.plants = PlantBatch(params, variant, period_s, substeps)
-        self.kernel, self.coef, self.state = self.plants.kernel, self.plants.coef, self.plants.state
 
     def measured(self) -> np.ndarray:
         return self.plants.state[:, 0]
@@ -104,7 +123,7 @@ class _PendulumPlants:
         return np.ones(self.plants.n)
 
 
-class _ModelPlants:
+class _ModelPlants(_KernelView):
     """Plants of a model with state equations behind the loop's interface."""
 
     def __init__(self, model, params, period_s: float, substeps: int, measured: str, vibration: str,
@@ -115,7 +134,6 @@ class _ModelPlants:
         self._measured = measured
         self._vib = self.plants.output_names.index(vibration)
         self.vibration_index, self.measured_index = self._vib, self.plants.output_names.index(measured)
-        self.kernel, self.coef, self.state = self.plants.kernel, self.plants.coef, self.plants.state
         self._model, self._vibration = model, vibration
 
     def held_ratios(self) -> np.ndarray:

@@ -41,7 +41,7 @@ struct loop_controller {
     int sections;
     const double *coef;         /* sections x 5: b0 b1 b2 a1 a2 */
     const int32_t *form;        /* sections x 6: b0 b1 b2 a1 a2 second, 1 where the term is present */
-    int aw_mode;                /* 0 none, 1 clamp, 2 back-calculation */
+    int aw_mode;                /* 0 none, else the C runtime's CG_AW_*: 1 clamp, 2 back-calculation */
     double aw_limit, aw_gain;
     double limit, codes_per_unit, code_offset;
     int64_t max_code;
@@ -168,7 +168,7 @@ LOOP_TARGETS int plant_batch_loop(int blocks, int steps, int substeps, double pe
         const double *H = held + (size_t)b * LANES;
         int64_t *LO = last_out + (size_t)b * mv->count * LANES;
         double *OV = over + (size_t)b * mv->count * LANES;
-        double Y[LANE_NY * LANES], ACC[LANES], K1[LANE_NS * LANES], F[LANES];
+        double Y[LANE_NY * LANES], ACC[LANES], K1[LANE_NS * LANES];
         for (int k = 0; k < steps; ++k) {
             /* sensor, controller, actuator: per plant (integer and branchy, not vectorized) */
             for (int l = 0; l < LANES; ++l) {
@@ -181,8 +181,7 @@ LOOP_TARGETS int plant_batch_loop(int blocks, int steps, int substeps, double pe
                 const size_t j = (size_t)b * LANES + (size_t)l;
                 const int64_t code = controller_step(ct, yf[k], raw, Z + l, w + j, last_count + j, position + j);
                 const int64_t cc = clamp64(code, 0, ac->max_code);
-                F[l] = (double)(cc - ac->zero_code) * ac->units_per_code;
-                U[l] = F[l];
+                U[l] = (double)(cc - ac->zero_code) * ac->units_per_code;   /* held over the period */
             }
             /* the plants: straight-line code over the lanes */
             for (int l = 0; l < LANES; ++l) {
@@ -191,20 +190,20 @@ LOOP_TARGETS int plant_batch_loop(int blocks, int steps, int substeps, double pe
                 for (int i = 0; i < LANE_NS; ++i) s[i] = S[i * LANES + l];
 #pragma GCC unroll 64
                 for (int i = 0; i < LANE_NC; ++i) c[i] = C[i * LANES + l];
-                lane_begin(c, s, F[l], y, &a, k1);
+                lane_begin(c, s, U[l], y, &a, k1);
 #pragma GCC unroll 64
                 for (int i = 0; i < LANE_NY; ++i) Y[i * LANES + l] = y[i];
 #pragma GCC unroll 64
                 for (int i = 0; i < LANE_NS; ++i) K1[i * LANES + l] = k1[i];
                 ACC[l] = a;
             }
-            substep_lanes(S, C, F, dt, K1);
-            for (int m = 1; m < nsub; ++m) substep_lanes(S, C, F, dt, NULL);
+            substep_lanes(S, C, U, dt, K1);
+            for (int m = 1; m < nsub; ++m) substep_lanes(S, C, U, dt, NULL);
             /* the metrics (firmware_sim/batch.py's accumulation, same order) */
             const int mi = mv->move_of_step[k];
             for (int l = 0; l < LANES; ++l) {
                 const size_t j = (size_t)b * LANES + (size_t)l;
-                max_u[j] = np_maximum(max_u[j], fabs(F[l]));
+                max_u[j] = np_maximum(max_u[j], fabs(U[l]));
                 acc_sq[j] += ACC[l] * ACC[l];
                 if (mi >= 0) {
                     const double size = mv->size[mi] * H[l];

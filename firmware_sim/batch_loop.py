@@ -25,7 +25,6 @@ __all__ = ["LANES", "run_loop", "supports"]
 LANES = 8
 """Plants per block (``batch_loop.c``): one AVX-512 vector of doubles, two AVX2 ones."""
 
-_AW_MODES = {None: 0, "clamp": 1}
 _SHARED: OrderedDict = OrderedDict()     # (design, reference, schedule) -> prefiltered reference, per process
 _SHARED_KEEP = 8
 
@@ -108,26 +107,28 @@ def run_loop(kernel, coef: np.ndarray, state: np.ndarray, *, period_s: float, su
         return ptr(ctype, a)
 
     sn = ffi.new("struct loop_sensor *")
-    sn.start, sn.counts_per_unit, sn.mask = sensor.start_count, sensor._cpm, sensor.mask
+    sn.start, sn.counts_per_unit, sn.mask = sensor.start_count, sensor.spec.counts_per_unit, sensor.mask
     sn.index = int(measured)
     t = ctrl.tables
+    sections = len(ctrl._coef)
     ct = ffi.new("struct loop_controller *")
     ct.mask, ct.half, ct.pos_min, ct.pos_max = ctrl._mask, ctrl._half, ctrl._pos_min, ctrl._pos_max
     ct.x0, ct.units_per_count = ctrl.x0, t.units_per_count
     ct.lo, ct.hi = t.measured_range
-    ct.sections = len(ctrl._coef)
-    ct.coef = held_ptr("const double *", np.array(ctrl._coef, dtype=float).reshape(-1) if ctrl._coef
+    ct.sections = sections
+    ct.coef = held_ptr("const double *", np.array(ctrl._coef, dtype=float).reshape(-1) if sections
                        else np.zeros(1))
     ct.form = held_ptr("const int32_t *", np.array([tuple(f) for f in ctrl._form], dtype=np.int32).reshape(-1)
-                       if ctrl._form else np.zeros(1, dtype=np.int32))
+                       if sections else np.zeros(1, dtype=np.int32))
     aw = ctrl._aw
-    ct.aw_mode = _AW_MODES.get(None if aw is None else aw.mode, 2)
+    ct.aw_mode = 0 if aw is None else aw.code           # the C runtime's CG_AW_* numbering
     ct.aw_limit = 0.0 if aw is None or aw.mode != "clamp" else aw.state_limit
     ct.aw_gain = 0.0 if aw is None or aw.mode == "clamp" else aw.gain
     ct.limit, ct.codes_per_unit, ct.code_offset = t.command_limit, t.codes_per_unit, t.zero_code + 0.5
     ct.max_code = t.max_code
     ac = ffi.new("struct loop_actuator *")
-    ac.max_code, ac.zero_code, ac.units_per_code = actuator._max, actuator._zero, actuator._npc
+    spec = actuator.spec
+    ac.max_code, ac.zero_code, ac.units_per_code = spec.max_code, spec.zero_code, spec.units_per_code
     mv = ffi.new("struct loop_moves *")
     mv.count = n_moves
     mv.move_of_step = held_ptr("const int32_t *", move_of_step.astype(np.int32))
@@ -137,7 +138,6 @@ def run_loop(kernel, coef: np.ndarray, state: np.ndarray, *, period_s: float, su
 
     lane_state = _lanes(_pad(np.asarray(state, dtype=float), n_pad), blocks)
     lane_coef = _lanes(_pad(np.asarray(coef, dtype=float), n_pad), blocks)
-    sections = len(ctrl._coef)
     z = _pad(ctrl.z.reshape(2 * sections, n).T, n_pad)          # plants x (section, z1 | z2)
     lane_z = _lanes(z, blocks) if sections else np.zeros((blocks, 1, LANES))
     w = np.ascontiguousarray(_pad(ctrl.w.astype(float), n_pad))

@@ -1,15 +1,20 @@
 """The C text every plant kernel module carries for the batched closed loop (``batch_loop.c``).
 
-:mod:`firmware_sim.plant` and :mod:`firmware_sim.symbolic_kernel` put :data:`MATH_HEADER`
-before their generated plant code and :func:`loop_source` after their RK4 or ZOH text, and
-add :data:`LOOP_CDEF` to their declarations; :mod:`firmware_sim.batch_loop` drives it.
+:mod:`firmware_sim.plant` and :mod:`firmware_sim.symbolic_kernel` put :func:`math_header`
+before their generated plant code (whose sin and cos print as :data:`KERNEL_FUNCTIONS`) and
+:func:`loop_source` after their RK4 or ZOH text, and add :data:`LOOP_CDEF` to their
+declarations; :mod:`firmware_sim.batch_loop` drives it.
 """
 
 from __future__ import annotations
 
 from importlib import resources
 
-__all__ = ["LOOP_CDEF", "LOOP_FLAGS", "math_header", "loop_source"]
+__all__ = ["LOOP_CDEF", "LOOP_FLAGS", "KERNEL_FUNCTIONS", "math_header", "loop_source"]
+
+KERNEL_FUNCTIONS = {"sin": "cg_sin", "cos": "cg_cos"}
+"""How a kernel's sympy sin and cos print in C (sympy's ``user_functions``): cg_math.h's, vectorizable and
+the same in the scalar and the batched plant."""
 
 LOOP_CDEF = """
 struct loop_sensor { int64_t start; double counts_per_unit; int64_t mask; int index; };

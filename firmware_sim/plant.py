@@ -39,7 +39,7 @@ import sympy
 from codegen.cbuild import build_module
 from codegen.models import pendulum
 from codegen.models.pendulum import PendulumParameters
-from firmware_sim.loop_kernel import LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
+from firmware_sim.loop_kernel import KERNEL_FUNCTIONS, LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
 
 __all__ = ["PlantKernel", "plant_kernel", "PlantBatch", "coefficients", "accelerations", "PlantSimulator",
            "PendulumSimulator", "Recording", "plant_simulator", "SymbolicPlantBatch", "pendulum_output_rows",
@@ -68,8 +68,8 @@ def _h_and_b(variant: str):
 
 
 def _ccode(expr) -> str:
-    """C of a kernel expression: sin and cos are cg_math.h's (vectorizable, the same in every kernel)."""
-    return sympy.ccode(expr, user_functions={"sin": "cg_sin", "cos": "cg_cos"})
+    """C of a kernel expression (sin and cos: cg_math.h's, :data:`~firmware_sim.loop_kernel.KERNEL_FUNCTIONS`)."""
+    return sympy.ccode(expr, user_functions=KERNEL_FUNCTIONS)
 
 
 def _c_source(variant: str) -> str:

@@ -44,7 +44,7 @@ from sympy.printing.c import C99CodePrinter
 
 from codegen.cbuild import build_module
 from codegen.models.kinds.base import SymbolicSystem
-from firmware_sim.loop_kernel import LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
+from firmware_sim.loop_kernel import KERNEL_FUNCTIONS, LOOP_CDEF, LOOP_FLAGS, loop_source, math_header
 
 __all__ = ["SymbolicKernel", "symbolic_kernel", "kernel_source", "check_expression", "coefficient_vector",
            "check_system", "is_linear", "linear_matrices", "zoh_kernel", "zoh_coefficients", "METHODS"]
@@ -85,12 +85,6 @@ class _Printer(C99CodePrinter):
         value = int(expr)
         return str(value) if abs(value) < 2**31 else repr(float(value))
 
-    def _print_sin(self, expr):
-        return f"cg_sin({self._print(expr.args[0])})"
-
-    def _print_cos(self, expr):
-        return f"cg_cos({self._print(expr.args[0])})"
-
     def _print_Pi(self, expr):
         return repr(math.pi)
 
@@ -112,7 +106,7 @@ def _expr(value, what: str):
 
 
 def _c(expr) -> str:
-    return _Printer().doprint(expr)
+    return _Printer({"user_functions": KERNEL_FUNCTIONS}).doprint(expr)
 
 
 def check_expression(expr, allowed: frozenset, what: str) -> None:

@@ -41,10 +41,15 @@ def dense_frequencies(problem: QftProblem, points_per_decade: int | None = None,
     lo, hi = float(w[0]), float(w[-1])
     if band is not None:
         lo, hi = min(lo, band[0]), max(hi, band[1])
-    n = max(2, int(math.ceil(ppd * math.log10(hi / lo))) + 1) if hi > lo else 1
-    grid = np.geomspace(lo, hi, n) if n > 1 else np.array([lo])
     edges = [v for s in problem.specs for v in s.band_rad_s]
-    return np.unique(np.concatenate([grid, w, edges]))
+    return np.unique(np.concatenate([_log_grid(lo, hi, ppd), w, edges]))
+
+
+def _log_grid(lo: float, hi: float, points_per_decade: float) -> np.ndarray:
+    """Log-spaced frequencies from lo to hi (rad/s), both included, at least ``points_per_decade``."""
+    if not hi > lo:
+        return np.array([lo])
+    return np.geomspace(lo, hi, max(2, int(math.ceil(points_per_decade * math.log10(hi / lo))) + 1))
 
 
 LOOP_BAND_DECADES = 2.0
@@ -52,14 +57,17 @@ LOOP_BAND_DECADES = 2.0
 pole, zero and crossover (and the design frequencies)."""
 
 
-def loop_band(problem: QftProblem, G: TF, F: TF | None = None) -> tuple[float, float]:
+def loop_band(problem: QftProblem, G: TF, F: TF | None = None, *,
+              crossover_rad_s: float | None = None) -> tuple[float, float]:
     """The band (rad/s) an all-frequency spec is checked over: from :data:`LOOP_BAND_DECADES` below the
     smallest to as far above the largest of the design frequencies, the gain crossover of the nominal loop
-    and the magnitudes of every nonzero pole and zero of the nominal plant, G, the sensor and F."""
+    (``crossover_rad_s`` when the caller has it) and the magnitudes of every nonzero pole and zero of the
+    nominal plant, G, the sensor and F."""
     G = as_tf(G, "G")
     parts = [problem.nominal_plant(), G, problem.sensor] + ([] if F is None else [as_tf(F, "F")])
     mags = [float(v) for t in parts for r in (t.poles(), t.zeros()) for v in np.abs(r) if v > 0 and math.isfinite(v)]
-    wc = loop_margins(problem.nominal_plant() * G * problem.sensor).crossover_rad_s
+    wc = (loop_margins(problem.nominal_plant() * G * problem.sensor).crossover_rad_s if crossover_rad_s is None
+          else crossover_rad_s)
     if math.isfinite(wc) and wc > 0:
         mags.append(float(wc))
     w = problem.frequencies
@@ -316,23 +324,32 @@ def _beyond_band(problem: QftProblem, spec: Spec, G: TF, F: TF, samples: np.ndar
     """A banded robust stability spec over the loop's whole band (:func:`loop_band`): a margin of stability is
     a property of every frequency, so the check gives it as a figure beside the banded verdict."""
     lo, hi = min(wide[0], spec.band_rad_s[0]), max(wide[1], spec.band_rad_s[1])
-    n = max(2, int(math.ceil(problem.check.points_per_decade * math.log10(hi / lo))) + 1)
-    w = np.unique(np.concatenate([np.geomspace(lo, hi, n), [spec.band_rad_s[0], spec.band_rad_s[1]]]))
+    w = np.unique(np.concatenate([_log_grid(lo, hi, problem.check.points_per_decade), list(spec.band_rad_s)]))
     P = problem.plant.freqresp(samples, w)
     v = db(closed_loop_response(spec.kind, P, G.freqresp(w), problem.sensor.freqresp(w), F.freqresp(w)))
     margin = spec.required_limit().db_at(w)[None, :] - v
-    everywhere = np.ones(w.shape, dtype=bool)
-    i, j = _worst(margin, everywhere)
-    point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
-    starts = _starts(margin, everywhere, samples, w) if refine else []
-    if starts:
-        pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, None), problem.plant.parameters, starts, (lo, hi))
-        if ms < mj:
-            point, wj, mj = pt, ws, ms
+    point, wj, mj = _refined_worst(problem, spec, G, F, None, margin, np.ones(w.shape, dtype=bool), samples, w,
+                                   (lo, hi), refine)
     return {"band_rad_s": [float(lo), float(hi)], "margin_db": float(mj), "frequency_rad_s": wj,
             "plant": {n: float(x) for n, x in zip(problem.plant.names, point)}, "meets": bool(mj >= 0),
             "note": "the robust stability limit over the loop's whole band (codegen.qft.check.loop_band); the "
                     "verdict is the band's unless band_rad_s = \"all\""}
+
+
+def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None, margin: np.ndarray,
+                   band: np.ndarray, samples: np.ndarray, w: np.ndarray, checked: tuple[float, float],
+                   refine: bool) -> tuple[np.ndarray, float, float]:
+    """(parameter row, w rad/s, margin dB) of the worst point of ``margin`` (plants x ``w``) where ``band``
+    holds: the grid's, then, with ``refine``, refined over the parameter box and ``checked`` from the grid's
+    worst points (never better than the grid's)."""
+    i, j = _worst(margin, band)
+    best = (samples[i], float(w[j]), float(margin[i, j]))
+    starts = _starts(margin, band, samples, w) if refine else []
+    if starts:
+        found = refine_margin(_margin_fn(problem, spec, G, F, side), problem.plant.parameters, starts, checked)
+        if found[2] < best[2]:
+            best = found
+    return best
 
 
 def _starts(margin: np.ndarray, band: np.ndarray, samples: np.ndarray, w: np.ndarray) -> list:
@@ -371,13 +388,15 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
     """
     G = as_tf(G, "G")
     F = TF.gain(1.0) if F is None else as_tf(F, "F")
-    wide = loop_band(problem, G, F)
-    w = dense_frequencies(problem, band=wide if any(s.all_frequencies for s in problem.specs) else None) \
-        if frequencies is None else np.asarray(frequencies, dtype=float)
-    if frequencies is not None and any(spec.all_frequencies for spec in problem.specs):
-        lo, hi = wide                       # the caller's grid, and the loop's band beyond it
-        n = max(2, int(math.ceil(problem.check.points_per_decade * math.log10(hi / lo))) + 1)
-        w = np.unique(np.concatenate([w, np.geomspace(lo, hi, n)]))
+    margins = loop_margins(problem.nominal_plant() * G * problem.sensor)
+    wide = loop_band(problem, G, F, crossover_rad_s=margins.crossover_rad_s)
+    everywhere = any(spec.all_frequencies for spec in problem.specs)
+    if frequencies is None:
+        w = dense_frequencies(problem, band=wide if everywhere else None)
+    else:
+        w = np.asarray(frequencies, dtype=float)
+        if everywhere:                      # the caller's grid, and the loop's band beyond it
+            w = np.unique(np.concatenate([w, _log_grid(*wide, problem.check.points_per_decade)]))
     samples = problem.check_grid() if samples is None else np.atleast_2d(samples)
     names = problem.plant.names
     P = problem.plant.freqresp(samples, w)
@@ -394,18 +413,11 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             up = db(upper.freqresp(w))[None, :] - v
             low = v - db(lower.freqresp(w))[None, :]
             margin = np.minimum(up, low)
-            i, j = _worst(margin, band)
-            side = "upper" if up[i, j] <= low[i, j] else "lower"
-            point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
-            if refine:
-                for sd, sm in (("upper", up), ("lower", low)):
-                    starts = _starts(sm, band, samples, w)
-                    if not starts:
-                        continue
-                    pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, sd), problem.plant.parameters,
-                                               starts, checked)
-                    if ms < mj:
-                        side, point, wj, mj = sd, pt, ws, ms
+            i, _ = _worst(margin, band)
+            # each side's worst, refined from its own grid points; the lower of the two (upper on a tie)
+            side, (point, wj, mj) = min(
+                ((sd, _refined_worst(problem, spec, G, F, sd, sm, band, samples, w, checked, refine))
+                 for sd, sm in (("upper", up), ("lower", low))), key=lambda item: item[1][2])
             limit = (db(upper.freqresp(wj)) if side == "upper" else db(lower.freqresp(wj)))
             value = float(limit - mj) if side == "upper" else float(limit + mj)
             t = db(closed_loop_response("tracking", P, Gw, Hw, None))
@@ -419,14 +431,8 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             side = None
             spec_limit = spec.required_limit()
             margin = spec_limit.db_at(w)[None, :] - v
-            i, j = _worst(margin, band)
-            point, wj, mj = samples[i], float(w[j]), float(margin[i, j])
-            starts = _starts(margin, band, samples, w) if refine else []
-            if starts:
-                pt, ws, ms = refine_margin(_margin_fn(problem, spec, G, F, None), problem.plant.parameters,
-                                           starts, checked)
-                if ms < mj:
-                    point, wj, mj = pt, ws, ms
+            i, _ = _worst(margin, band)
+            point, wj, mj = _refined_worst(problem, spec, G, F, None, margin, band, samples, w, checked, refine)
             limit = float(spec_limit.db_at(np.array([wj]))[0])
             value = limit - mj
             worst_limit = float(np.max(spec_limit.magnitude(w[band])))
@@ -442,6 +448,5 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             frequency_rad_s=float(wj), plant_index=int(i), plant={n: float(x) for n, x in zip(names, point)},
             meets=bool(mj >= 0 and not np.any(fail & band)), side=side, failing_ranges_rad_s=_ranges(fail, w),
             extra=extra, grid_margin_db=float(np.min(np.where(band[None, :], margin, np.inf))))
-    L0 = problem.nominal_plant() * G * problem.sensor
     return CheckReport(problem=problem, G=G, F=F, frequencies=w, samples=samples, specs=specs, responses_db=responses,
-                       stability=robust_stability(problem, G, samples, refine=refine), margins=loop_margins(L0))
+                       stability=robust_stability(problem, G, samples, refine=refine), margins=margins)
