@@ -21,6 +21,10 @@ Then the forms and layouts of the shaper at the design's own period, at -O2 on e
 the exact-grid cascade and the nearest-grid sparse form (27 taps), each in the compact layout
 and in the mirrored one (``shaper.layout = "mirrored"``: every delay line stored twice, no index
 wrap), with the state's RAM, so that the RAM-for-speed trade is read off one table.
+Then the scheduled shaper (``[shaper.schedule]``: one table of taps per grid value, the point an
+input): the shipped gantry crane (5 cable lengths) and the pendulum scheduled on its payload (5
+masses), each beside the same design's fixed shaper, at -O2 on every part, with flash, const and RAM
+(``--schedule-only`` prints just this table).
 Prints Markdown tables (or JSON with ``--json``).
 """
 
@@ -33,6 +37,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from codegen.design import load_design
+from codegen.errors import ToolchainError
 from codegen.emit.render import TARGETS
 from codegen.numeric import numeric_target
 from codegen.tables import controller_tables
@@ -102,16 +107,73 @@ def _layout_rows(base, steps: int, tmp: Path) -> list[dict]:
     return rows
 
 
+# The scheduled designs of the schedule table: (design, parameter, grid); None keeps the design's own.
+SCHEDULED = (("gantry_crane", None), ("pendulum", ("mp", [0.1, 0.15, 0.2, 0.25, 0.3])))
+
+
+def _scheduled_pair(name: str, schedule):
+    """(fixed, scheduled) versions of ``builtin:<name>``."""
+    from importlib import resources
+
+    from codegen.design import load_design_text
+    from codegen.design.shaper_section import ScheduleSpec
+
+    base = load_design(f"builtin:{name}")
+    if schedule is None:
+        return replace(base, shaper=replace(base.shaper, schedule=None)), base
+    text = (resources.files("codegen.design") / "builtin" / f"{name}.toml").read_text()
+    text += f'\n[shaper.schedule]\nparameter = "{schedule[0]}"\nvalues = {schedule[1]!r}\n'
+    scheduled = load_design_text(text.encode(), f"{name}_scheduled.toml")
+    assert scheduled.shaper.schedule == ScheduleSpec(schedule[0], tuple(schedule[1]))
+    return base, scheduled
+
+
+def _schedule_rows(steps: int, tmp: Path) -> list[dict]:
+    rows = []
+    for name, schedule in SCHEDULED:
+        fixed, scheduled = _scheduled_pair(name, schedule)
+        for target in TARGETS:
+            pair = {}
+            for kind, design in (("fixed", fixed), ("scheduled", scheduled)):
+                trace = measurement_trace(record_trace(design, target, duration_s=max(12.0, steps / 1000 + 2),
+                                                       only=("square shaped",)), steps=steps)
+                for machine in numeric_target(target).parts:
+                    work = tmp / f"schedule-{name}-{kind}-{target}-{machine}"
+                    try:
+                        gen = measure_figures(design, target, machine, "-O2", trace, work)
+                    except ToolchainError as exc:   # a state too large for the part's RAM: the row says so
+                        pair[(kind, machine)] = {"error": str(exc).splitlines()[0][:80]}
+                        continue
+                    pair[(kind, machine)] = {**gen.to_dict(), "ram_bytes": ram_bytes(gen)}
+            for machine in numeric_target(target).parts:
+                f, sch = pair[("fixed", machine)], pair[("scheduled", machine)]
+                tables = controller_tables(scheduled).shaper
+                rows.append({"design": name, "parameter": tables.schedule.parameter,
+                             "points": len(tables.schedule.values), "taps_per_point": len(tables.stages[0].delays)
+                             if len(tables.stages) == 1 else sum(len(st.delays) for st in tables.stages),
+                             "target": target, "machine": machine, "fixed": f, "scheduled": sch})
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--steps", type=int, default=5000, help="steps of the measurement trace")
+    ap.add_argument("--schedule-only", action="store_true", help="only the scheduled shaper's table")
     args = ap.parse_args()
     from codegen import targets
 
     ok, why = targets.toolchain_available()
     if not ok:
         raise SystemExit(f"bench_targets: {why}")
+    if args.schedule_only:
+        with tempfile.TemporaryDirectory(prefix="bench-targets-") as tmp:
+            sched = _schedule_rows(args.steps, Path(tmp))
+        if args.json:
+            print(json.dumps({"schedule": sched}, indent=2))
+        else:
+            _schedule_table(sched)
+        return
     base = load_design()
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-targets-") as tmp:
@@ -136,8 +198,9 @@ def main() -> None:
                                      "dense_flash_bytes": dense.flash_bytes, "dense_ram_bytes": ram_bytes(dense),
                                      "dense_over_generated": dense.instructions_per_step / gen.instructions_per_step})
         forms = _layout_rows(base, args.steps, Path(tmp))
+        sched = _schedule_rows(args.steps, Path(tmp))
     if args.json:
-        print(json.dumps({"rows": rows, "layouts": forms}, indent=2))
+        print(json.dumps({"rows": rows, "layouts": forms, "schedule": sched}, indent=2))
         return
     _table("| target | part | opt | shaper period | instr/step mean (min-max) | hand-written instr/step | "
            "generated / hand-written | flash B | const B | RAM B (state) | stack B | dense baseline instr/step | "
@@ -152,6 +215,24 @@ def main() -> None:
            [f"| {r['grid_method']}-grid {r['structure']} | {r['taps']} | {r['layout']} | {r['target']} | "
             f"{r['machine']} | {_cost(r)} | {r['over_compact']:.3f} | {_hand_cells(r)} | {r['ram_bytes']} | "
             f"{r['flash_bytes']} | {r['stack_bytes']} |" for r in forms])
+    print()
+    _schedule_table(sched)
+
+
+def _schedule_table(rows: list[dict]) -> None:
+    def cells(f: dict) -> str:
+        if "error" in f:
+            return f"{f['error']} | - | - | -"
+        return f"{_cost(f)} | {f['flash_bytes']} | {f['const_bytes']} | {f['ram_bytes']}"
+
+    _table("| design | scheduled on | points | target | part | fixed instr/step (min-max) | fixed flash B | "
+           "fixed const B | fixed RAM B | scheduled instr/step (min-max) | scheduled flash B | scheduled const B | "
+           "scheduled RAM B | scheduled / fixed instr |",
+           [f"| {r['design']} | {r['parameter']} | {r['points']} | {r['target']} | {r['machine']} | "
+            f"{cells(r['fixed'])} | {cells(r['scheduled'])} | "
+            + (f"{r['scheduled']['instructions_per_step'] / r['fixed']['instructions_per_step']:.3f} |"
+               if "error" not in r["fixed"] and "error" not in r["scheduled"] else "- |")
+            for r in rows])
 
 
 def _figures(gen, hand) -> dict:

@@ -14,7 +14,8 @@ Its names are resolved on first use, so ``import codegen`` (and ``codegen --help
 from codegen.version import __version__
 
 _API = ("load_design", "design_from_text", "make_design", "with_controller", "design_text",
-        "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
+        "synthesize", "check_qft", "design_shaper", "scheduled_shaper", "discretize", "generate", "write_files",
+        "build",
         "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "load_trace", "identify",
         "design_report",
         "NUMERIC_TARGETS")

@@ -42,7 +42,7 @@ from codegen.numeric import NUMERIC_TARGETS, numeric_target
 
 __all__ = [
     "load_design", "design_from_text", "make_design", "with_controller", "design_text",
-    "synthesize", "check_qft", "design_shaper", "discretize", "generate", "write_files", "build",
+    "synthesize", "check_qft", "design_shaper", "scheduled_shaper", "discretize", "generate", "write_files", "build",
     "measure", "verify", "VerifyResult", "simulate", "study", "daq_run", "daq_library", "load_trace", "identify",
     "write_identified_modes", "design_report",
     "NUMERIC_TARGETS",
@@ -216,6 +216,27 @@ def design_shaper(design: Design):
 
     _need(design, "shaper", "the input shaper's settings")
     return _design_shaper(design)
+
+
+def scheduled_shaper(design: Design):
+    """The shapers of a design with ``[shaper.schedule]``, one per grid value of the scheduled parameter:
+    :class:`codegen.shaper.schedule.ScheduledShaper` (``.values``, ``.designs``, ``.point_for(value)``: the
+    grid point to pass to the C's ``set_shaper_point``). Its residual vibration over the parameter's range,
+    beside fixed shapers: :func:`codegen.shaper.schedule.schedule_vibration`.
+
+    >>> import codegen
+    >>> sched = codegen.scheduled_shaper(codegen.load_design("builtin:gantry_crane"))
+    >>> sched.parameter, sched.values, sched.point_for(0.66)
+    ('L', (0.4, 0.5, 0.6, 0.7, 0.8), 3)
+    """
+    from codegen.shaper.schedule import scheduled_shaper as _scheduled
+
+    _need(design, "shaper", "the input shaper's settings")
+    sched = _scheduled(design)
+    if sched is None:
+        raise DesignError(Problem("shaper.schedule", Problem.MISSING,
+                                  "a [shaper.schedule] table naming the parameter the shaper follows"))
+    return sched
 
 
 def discretize(design: Design):

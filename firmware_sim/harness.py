@@ -65,6 +65,9 @@ class Controller(Protocol):
 
     def set_shaper(self, enabled: bool) -> None: ...
 
+    # A controller of a design with a scheduled shaper also has ``set_shaper_point(point) -> bool``;
+    # the loop calls it only for a scenario with a ``point_schedule``.
+
 
 @dataclass(frozen=True)
 class LoopSignals:
@@ -335,6 +338,7 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
     else:
         switches[0] = shaper
 
+    points = {int(round(ts / T)): int(p) for ts, p in scenario.point_schedule}
     refs = scenario.reference_m.tolist()
     codes = [0] * n
     fcmd = [0.0] * n
@@ -351,6 +355,8 @@ def simulate(design: Design, controller: Controller, scenario: Scenario, *, shap
             enabled = switches[k]
             controller.set_shaper(enabled)
             shaper_on[k:] = enabled
+        if k in points:     # only a scheduled design's scenario has points; its controllers have the setter
+            controller.set_shaper_point(points[k])  # type: ignore[attr-defined]
         code = step(refs[k], raw_of(measure(), integral()))
         u = input_of(code, controller.direction)
         codes[k] = code

@@ -74,6 +74,8 @@ class Scenario:
     moves : tuple of Move
     shaper_schedule : tuple of (float, bool)
         (time s, shaper enabled) switch points; empty: the run's fixed setting.
+    point_schedule : tuple of (float, int)
+        (time s, grid point) changes of a scheduled shaper's point (``set_shaper_point``); empty: none.
     """
 
     name: str
@@ -81,6 +83,7 @@ class Scenario:
     reference_m: np.ndarray = field(repr=False)
     moves: tuple[Move, ...]
     shaper_schedule: tuple[tuple[float, bool], ...] = ()
+    point_schedule: tuple[tuple[float, int], ...] = ()
 
     @property
     def n_steps(self) -> int:

@@ -62,6 +62,13 @@ def with_identified_modes(text: str, modes, trace_sha256: str, *, path: str = "d
         raise DesignError([Problem(f"{path}.shaper", Problem.MISSING if "shaper" not in doc else "not a [shaper] "
                                    "table header", "a [shaper] table (a line [shaper]) to write the identified "
                                                    "modes into")])
+    if isinstance(doc["shaper"], dict) and "schedule" in doc["shaper"]:
+        # identified modes are one operating point's; a scheduled shaper computes its modes at every grid value
+        raise DesignError([Problem(f"{path}.shaper.schedule", doc["shaper"]["schedule"].get("parameter", "a table")
+                                   if isinstance(doc["shaper"]["schedule"], dict) else "a table",
+                                   "no [shaper.schedule] in a file identified modes are written into (a "
+                                   "scheduled shaper is designed at the modes computed at each value; remove "
+                                   "the table to shape from the identified modes)")])
     start = starts[0]
     end, depth = len(lines), 0
     for i in range(start + 1, len(lines)):

@@ -23,7 +23,7 @@ from codegen.design.plant_section import (GRAVITY_RANGE_M_S2, PayloadSpec, Plant
                                           finish_plant, parse_plant)
 from codegen.design.qft_section import parse_qft
 from codegen.design.reader import Reader
-from codegen.design.shaper_section import ShaperSpec, parse_shaper
+from codegen.design.shaper_section import ShaperSpec, check_schedule, parse_shaper
 from codegen.design.signals_section import SignalsSpec, parse_signals
 from codegen.design.synthesis_record import SynthesisRecord
 from codegen.design.tfspec import TF_KEYS, read_tf
@@ -307,6 +307,10 @@ def parse_design(document: dict, *, source: str, data: bytes) -> Design:
                   sensor=sensor_read if hardware else None, limits=limits_read if hardware else None,
                   simulation=simulation if hardware else None, fixed_point=fixed_point if hardware else None,
                   qft=qft, unit=measured_unit)
+    if shaper is not None:
+        check_schedule(shaper, plant=plant, plant_model=plant_model,
+                       slider_loop=plant is not None and (signals is None or signals.measured.name == "slider"),
+                       report=lambda path, value, expected: root.problems.append(Problem(path, value, expected)))
     root.raise_if_problems()
     assert name is not None and simulation is not None      # each is None only with a problem reported
     return Design(

@@ -21,6 +21,12 @@ Fields (units in the names; defaults in brackets)::
     si_band_width = 0.4             # -, type "si": band width relative to wn        [0.4]
     si_vibration_tolerance = 0.05   # -, type "si": vibration allowed over the band   [0.05]
 
+    [shaper.schedule]               # a shaper that follows a plant parameter at run time [none]
+    parameter = "L"                 # the parameter it follows: an uncertain plant parameter, or the
+                                    # pendulum's payload mass "mp" (plant.payload.mass_range_kg)
+    values = [0.4, 0.5, 0.6]        # the grid, in the parameter's unit: 2 to 32 values, strictly
+                                    # increasing, within the parameter's [min, max]
+
     [shaper.robustness]             # payload sweep (needs plant.payload)
     vibration_tolerance = 0.05      # -, worst-case V a recommended type must stay under [0.05]
     payload_samples = 50            # payload masses over plant.payload.mass_range_kg [50]
@@ -42,7 +48,8 @@ from codegen.shaper.family import TYPE_NAMES, ShaperOptions
 from codegen.shaper.grid import GRID_METHODS
 from codegen.shaper.modes import MODE_SOURCES, ShaperMode
 
-__all__ = ["ShaperSpec", "RobustnessSpec", "parse_shaper", "STRUCTURES", "LAYOUTS", "DEFAULT_CANDIDATES",
+__all__ = ["ShaperSpec", "RobustnessSpec", "ScheduleSpec", "parse_shaper", "check_schedule", "MAX_SCHEDULE_POINTS",
+           "STRUCTURES", "LAYOUTS", "DEFAULT_CANDIDATES",
            "PERIOD_RELATIVE_TOLERANCE"]
 
 STRUCTURES = ("sparse", "cascade")
@@ -54,6 +61,8 @@ samples, every input written at ``head`` and ``head + length`` so that every tap
 DEFAULT_CANDIDATES = ("zv", "mzv", "zvd", "ei", "zvdd", "2hump_ei", "3hump_ei")
 PERIOD_RELATIVE_TOLERANCE = 1e-9
 """period_s / control_period_s may differ from a whole number by this fraction of it (-)."""
+MAX_SCHEDULE_POINTS = 32
+"""Grid points of a scheduled shaper at most (each is a table of taps in flash)."""
 MAX_EXPLICIT_MODES = 16
 """Explicit modes at most: even two-impulse stages convolve to 2^16 impulses, within the convolution's bound."""
 
@@ -75,6 +84,25 @@ class RobustnessSpec:
     vibration_tolerance: float = 0.05
     payload_samples: int = 50
     candidate_types: tuple[str, ...] = DEFAULT_CANDIDATES
+
+
+@dataclass(frozen=True)
+class ScheduleSpec:
+    """The ``[shaper.schedule]`` table: the plant parameter the shaper follows at run time.
+
+    Attributes
+    ----------
+    parameter : str
+        The parameter's name in the plant (``"mp"``, the payload mass in kg, for the pendulum
+        closed on its slider; an uncertain parameter of any other plant kind).
+    values : tuple of float
+        The grid (the parameter's unit), strictly increasing: the generated C holds one shaper
+        table per value, designed at the closed-loop modes there, and takes the point's index as
+        an input.
+    """
+
+    parameter: str
+    values: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -109,6 +137,8 @@ class ShaperSpec:
     identified_trace_sha256 : str
         With ``mode_source = "identified"``: the SHA-256 of the trace ``codegen identify`` fitted the
         modes to ("" otherwise).
+    schedule : ScheduleSpec or None
+        The parameter the shaper follows at run time (``[shaper.schedule]``), or None for a fixed shaper.
     """
 
     period_s: float
@@ -124,6 +154,7 @@ class ShaperSpec:
     max_buffer_samples: int = 4096
     robustness: RobustnessSpec = field(default_factory=RobustnessSpec)
     identified_trace_sha256: str = ""
+    schedule: ScheduleSpec | None = None
 
     @property
     def control_period_s(self) -> float:
@@ -177,6 +208,66 @@ def _parse_robustness(r: Reader | None) -> RobustnessSpec | None:
     if tol is None or samples is None or cands is None:
         return None
     return RobustnessSpec(tol, samples, cands)
+
+
+def _parse_schedule(r: Reader | None) -> ScheduleSpec | None | bool:
+    """The ``[shaper.schedule]`` table: a ScheduleSpec, None when absent, False when a field is bad."""
+    if r is None:
+        return None
+    name = r.string("parameter", pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,63}$",
+                    what="the name of a plant parameter (an identifier)")
+    values = r.number_list("values", unit="the parameter's unit", min_len=2, max_len=MAX_SCHEDULE_POINTS,
+                           increasing=True)
+    if name is None or values is None:
+        return False
+    return ScheduleSpec(name, tuple(values))
+
+
+def check_schedule(spec: ShaperSpec, *, plant, plant_model, slider_loop: bool, report) -> None:
+    """The schedule against the plant and the rest of ``[shaper]``; failures go to ``report(path, value, expected)``.
+
+    ``plant`` is the pendulum's PlantSpec (or None), ``plant_model`` the plant of any kind (or None);
+    ``slider_loop`` whether the loop is the pendulum's own, closed on its slider (its modes move with the
+    payload, ``plant.payload``)."""
+    sch = spec.schedule
+    if sch is None:
+        return
+    if spec.mode_source != "computed":
+        report("shaper.schedule", sch.parameter,
+               f"no [shaper.schedule] with shaper.mode_source = '{spec.mode_source}' (a scheduled shaper is "
+               f"designed at the closed-loop modes computed at each value; set mode_source = 'computed')")
+        return
+    if spec.layout != "compact":
+        report("shaper.layout", spec.layout, "'compact' with a [shaper.schedule] (the scheduled shaper's "
+                                             "table-driven kernel runs on the compact delay lines)")
+        return
+    if plant is not None and slider_loop:
+        if sch.parameter != "mp":
+            report("shaper.schedule.parameter", sch.parameter,
+                   "'mp': the pendulum closed on its slider follows its payload mass (kg)")
+            return
+        if plant.payload is None:
+            report("shaper.schedule.parameter", sch.parameter,
+                   "a [plant.payload] table with mass_range_kg: the range the payload mass is scheduled over")
+            return
+        lo, hi, unit = plant.payload.mass_range_kg[0], plant.payload.mass_range_kg[1], "kg"
+        where = "plant.payload.mass_range_kg"
+    elif plant_model is not None:
+        names = [p.name for p in plant_model.uncertain_parameters()]
+        if sch.parameter not in names:
+            report("shaper.schedule.parameter", sch.parameter,
+                   "an uncertain plant parameter (one with min < max), one of "
+                   + (", ".join(repr(n) for n in names) if names else "none: this plant has no uncertain parameter"))
+            return
+        par = plant_model.parameter(sch.parameter)
+        lo, hi, unit = par.min, par.max, par.unit or "-"
+        where = f"plant.parameters.{sch.parameter}'s [min, max]"
+    else:
+        return
+    bad = [v for v in sch.values if not lo <= v <= hi]
+    if bad:
+        report("shaper.schedule.values", list(sch.values),
+               f"values within {where} = [{lo:g}, {hi:g}] {unit} (outside: {', '.join(f'{v:g}' for v in bad)})")
 
 
 def _parse_modes(r: Reader, source: str = "explicit") -> tuple[ShaperMode, ...] | None:
@@ -247,11 +338,14 @@ def parse_shaper(r: Reader, *, sampling) -> ShaperSpec | None:
     max_buffer = r.integer("max_buffer_samples", unit="samples", default=4096, ge=1, le=1 << 24)
     options = _parse_options(r.section("options", required=False))
     robustness = _parse_robustness(r.section("robustness", required=False))
-    if (source is None or modes is None or trace is None or types is None or period is None or decimation is None
+    schedule = _parse_schedule(r.section("schedule", required=False))
+    if (schedule is False or source is None or modes is None or trace is None or types is None or period is None
+            or decimation is None
             or method is None
             or structure is None or layout is None or max_buffer is None or options is None or robustness is None):
         return None
     return ShaperSpec(period_s=period, decimation=decimation, mode_source=source, explicit_modes=modes,
                       types=types, types_is_list=bool(types_is_list), options=options, grid_method=method,
                       structure=structure, layout=layout, max_buffer_samples=max_buffer,
-                      robustness=robustness, identified_trace_sha256=trace)
+                      robustness=robustness, identified_trace_sha256=trace,
+                      schedule=schedule if isinstance(schedule, ScheduleSpec) else None)

@@ -19,7 +19,8 @@ from codegen.design.hardware_section import hardware_signals
 from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.hardware import actuator_doc, hw_names, period_integers, sensor_doc
 from codegen.emit.float_context import UNROLL_MAX_TAPS
-from codegen.emit.layout import (BUFFER_NOTE, Field, check_shaper_fits, layout_context, order_fields, stage_taps,
+from codegen.emit.layout import (BUFFER_NOTE, Field, check_shaper_fits, layout_context, order_fields, schedule_context,
+                                 stage_taps,
                                  struct_size)
 from codegen.emit.literals import c_double, c_int
 from codegen.tables.fixed import FIXED_EVENT_COUNTERS, FIXED_STATUS_BITS, FixedTables
@@ -27,7 +28,7 @@ from codegen.tables.fixed import FIXED_EVENT_COUNTERS, FIXED_STATUS_BITS, FixedT
 __all__ = ["fixed_context", "fixed_render_context", "check_quantized_loop", "RUNTIME_VERSION", "RUNTIME_FIXED_VERSION",
            "C_STRUCT_SIZES"]
 
-RUNTIME_VERSION = 3
+RUNTIME_VERSION = 4
 RUNTIME_FIXED_VERSION = 1
 
 # sizeof of the runtime's structs (cg_runtime.h), natural alignment.
@@ -89,6 +90,8 @@ def _state_fields(ft: FixedTables, names: dict) -> list[Field]:
         Field("uint32_t", "status", 1, "CG_STATUS_* bits of the last step"),
         Field("bool", "shaper_enabled", 1, "drive the loop with the shaped reference"),
     ]
+    if ft.shaper is not None and ft.shaper.points:
+        fields.append(Field("uint16_t", "shaper_point", 1, "grid point whose taps the scheduled shaper runs"))
     if ft.base.sign_bit:
         fields.append(Field("uint8_t", "direction", 1,
                             "PWM direction output of the last step: 1 for a negative command"))
@@ -173,7 +176,10 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
     shifts: list[int] = []
     buf = 0
     lay = layout_context(sh)
-    for st in sh.stages:
+    n_stages = len(sh.stages)
+    for st in [st for pt in (sh.points or (sh.stages,)) for st in pt]:
+        if len(stages) % n_stages == 0:
+            buf = 0         # every point's stages run on the same delay lines
         taps = stage_taps(len(delays), st.delays, st.length)
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length,
                        "taps": taps, "shift": st.shift, "unrolled": len(st.delays) <= UNROLL_MAX_TAPS})
@@ -183,15 +189,24 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
         buf += lay["copies"] * st.length
     rows = [", ".join(amps[i:i + 6]) + ("," if i + 6 < len(amps) else "") for i in range(0, len(amps), 6)]
     period_ms = ft.base.period_s * sh.decimation * 1e3
-    summary = (f"{sh.structure}, {len(sh.stages)} stage(s), {len(delays)} taps, a sample every "
+    summary = (f"{sh.structure}, {n_stages} stage(s), {len(delays)} taps, a sample every "
                f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line{lay['note']}")
-    return {"structure": sh.structure, "decimation": sh.decimation, "stages": stages, "delays": delays,
-            **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")},
-            # the unrolled mirrored stages' accumulator and helpers (cg_q31_kernels.inc / cg_q15_kernels.inc)
-            "acc_type": f"int{ft.target.acc_bits}_t",
-            "bias_fn": f"cg_round_bias{ft.target.acc_bits}_inl", "asr_fn": f"cg_asr{ft.target.acc_bits}",
-            "amp_rows": rows, "shifts": shifts, "summary": summary, "taps": len(delays), "buffer_samples": buf,
-            "span": sh.span_samples}
+    ctx = {"structure": sh.structure, "decimation": sh.decimation, "stages": stages[:n_stages], "table_stages": stages,
+           "n_stages": n_stages, "delays": delays,
+           **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")},
+           # the unrolled mirrored stages' accumulator and helpers (cg_q31_kernels.inc / cg_q15_kernels.inc)
+           "acc_type": f"int{ft.target.acc_bits}_t",
+           "bias_fn": f"cg_round_bias{ft.target.acc_bits}_inl", "asr_fn": f"cg_asr{ft.target.acc_bits}",
+           "amp_rows": rows, "shifts": shifts, "summary": summary, "taps": len(delays), "buffer_samples": buf,
+           "span": sh.span_samples, "scheduled": bool(sh.points), "stage_table": "shaper_stages",
+           "shift_table": "shaper_shifts"}
+    sched = ft.base.shaper.schedule if ft.base.shaper is not None else None
+    if sh.points and sched is not None:
+        ctx.update(schedule_context(sched, n_stages))
+        ctx["summary"] = (f"{sh.structure}, {n_stages} stage(s) scheduled on {sched.parameter} over "
+                          f"{len(sched.values)} points, {len(delays)} taps in all, a sample every {sh.decimation} "
+                          f"control period(s) ({period_ms:g} ms), {buf} samples of delay line")
+    return ctx
 
 
 def _const_table_bytes(ft: FixedTables, shaper: dict | None, n_scalars: int) -> int:
@@ -207,8 +222,8 @@ def _const_table_bytes(ft: FixedTables, shaper: dict | None, n_scalars: int) -> 
     if ft.base.sensor_kind == "adc":
         total += (ft.target.acc_bits or 32) // 8 - 4        # adc_offset is an accumulator-wide scalar
     if shaper is not None:
-        total += C_STRUCT_SIZES["cg_shaper_stage_t"] * len(shaper["stages"]) + 2 * shaper["taps"] + w * shaper["taps"]
-        total += len(shaper["stages"])
+        total += C_STRUCT_SIZES["cg_shaper_stage_t"] * len(shaper["table_stages"]) + 2 * shaper["taps"]
+        total += w * shaper["taps"] + len(shaper["table_stages"])
     return total
 
 
@@ -298,6 +313,7 @@ def fixed_context(design: Design, ft: FixedTables) -> dict:
         "constants": constants, "max_code": ft.max_code,
         "events": events_context(FIXED_EVENT_COUNTERS, FIXED_STATUS_BITS),
         "shaper": shaper, "shaper_doc": shaper_doc, "shaper_default": "true" if shaper else "false",
+        "shaper_scheduled": bool(shaper and shaper["scheduled"]),
         "period": period_integers(base.period_s),
         "period_literal": c_double(base.period_s, "sampling.control_period_s"),
         "period_text": f"{base.period_s * 1e3:g} ms",

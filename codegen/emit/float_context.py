@@ -13,7 +13,7 @@ from codegen.emit.ctext import comment_text, source_context, source_label
 from codegen.emit.hardware import (GAIN_FIELD, ZERO_FIELD, actuator_doc, float_formula, hw_names, sensor_constant,
                                    period_integers, sensor_doc)
 from codegen.emit.layout import (BUFFER_NOTE, SIZES, Field, check_shaper_fits, layout_context, order_fields,
-                                 stage_taps, struct_size)
+                                 schedule_context, stage_taps, struct_size)
 from codegen.emit.literals import c_real, round_to
 from codegen.numeric import numeric_target
 from codegen.reference.float_ref import section_form
@@ -21,7 +21,7 @@ from codegen.tables import EVENT_COUNTERS, STATUS_BITS, ControllerTables
 
 __all__ = ["float_context", "sensor_fields", "status_fields", "events_context", "RUNTIME_VERSION"]
 
-RUNTIME_VERSION = 3
+RUNTIME_VERSION = 4
 
 
 
@@ -56,6 +56,8 @@ def _state_fields(tables: ControllerTables, ctype: str, names: dict) -> list[Fie
         Field("uint32_t", "status", 1, "CG_STATUS_* bits of the last step"),
         Field("bool", "shaper_enabled", 1, "drive the loop with the shaped reference"),
     ]
+    if tables.shaper is not None and tables.shaper.schedule is not None:
+        fields.append(Field("uint16_t", "shaper_point", 1, "grid point whose taps the scheduled shaper runs"))
     if tables.sign_bit:
         fields.append(Field("uint8_t", "direction", 1,
                             "PWM direction output of the last step: 1 for a negative command"))
@@ -168,7 +170,10 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
     amps: list[str] = []
     buf = 0
     lay = layout_context(sh)
-    for st in sh.stages:
+    sched = sh.schedule
+    for st in sh.stages if sched is None else [st for pt in sched.points for st in pt]:
+        if sched is not None and len(stages) % len(sh.stages) == 0:
+            buf = 0         # every point's stages run on the same delay lines
         taps = stage_taps(len(delays), st.delays, st.length)
         bases = _tap_bases(taps, SIZES[ctype]) if lay["mirrored"] else []
         stages.append({"tap_offset": len(delays), "n_taps": len(st.delays), "buf_offset": buf, "length": st.length,
@@ -178,11 +183,21 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
         buf += lay["copies"] * st.length
     rows = [", ".join(amps[i:i + 4]) + ("," if i + 4 < len(amps) else "") for i in range(0, len(amps), 4)]
     period_ms = tables.period_s * sh.decimation * 1e3
-    summary = (f"{sh.structure}, {len(sh.stages)} stage(s), {len(delays)} taps, a sample every "
+    n_stages = len(sh.stages)
+    summary = (f"{sh.structure}, {n_stages} stage(s), {len(delays)} taps, a sample every "
                f"{sh.decimation} control period(s) ({period_ms:g} ms), {buf} samples of delay line{lay['note']}")
-    return {"structure": sh.structure, "decimation": sh.decimation, "stages": stages, "delays": delays,
-            **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")}, "amps": amps, "amp_rows": rows,
-            "summary": summary, "taps": len(delays), "buffer_samples": buf, "span": sh.span_samples}
+    ctx = {"structure": sh.structure, "decimation": sh.decimation, "stages": stages[:n_stages], "table_stages": stages,
+           "n_stages": n_stages, "delays": delays,
+           **{k: lay[k] for k in ("layout", "mirrored", "kernel", "fill")}, "amps": amps, "amp_rows": rows,
+           "summary": summary, "taps": len(delays), "buffer_samples": buf, "span": sh.span_samples,
+           "scheduled": sched is not None, "stage_table": "shaper_stages"}
+    if sched is not None:
+        ctx.update(schedule_context(sched, n_stages))
+        ctx["kernel"] = "cg_shaper_step_delta"
+        ctx["summary"] = (f"{sh.structure}, {n_stages} stage(s) scheduled on {sched.parameter} over "
+                          f"{len(sched.values)} points, {len(delays)} taps in all, a sample every {sh.decimation} "
+                          f"control period(s) ({period_ms:g} ms), {buf} samples of delay line")
+    return ctx
 
 
 ANTI_WINDUP_RUNTIME_VERSION = 1
@@ -282,6 +297,7 @@ def float_context(design: Design, tables: ControllerTables, target: str) -> dict
         "constants": [{"ctype": ctype, "name": n, "value": lit(v, f), "comment": c} for n, v, c, f in constants],
         "zero": lit(0.0, "constant"), "max_code": tables.max_code, "adc_max_code": tables.adc_max_code,
         "shaper": shaper, "shaper_doc": shaper_doc, "shaper_default": "true" if shaper else "false",
+        "shaper_scheduled": bool(shaper and shaper["scheduled"]),
         "period": period_integers(tables.period_s),
         "period_literal": c_real(tables.period_s, "double", "sampling.control_period_s"),
         "period_text": f"{tables.period_s * 1e3:g} ms",
@@ -305,5 +321,5 @@ def _const_table_bytes(tables: ControllerTables, ctype: str, shaper: dict | None
     if tables.anti_windup is not None:
         total += 5 * r
     if shaper is not None:
-        total += 8 * len(shaper["stages"]) + 2 * shaper["taps"] + r * shaper["taps"]
+        total += 8 * len(shaper["table_stages"]) + 2 * shaper["taps"] + r * shaper["taps"]
     return total

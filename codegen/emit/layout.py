@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from codegen.errors import BuildError
 
 __all__ = ["Field", "SIZES", "order_fields", "struct_size", "SHAPER_INDEX_MAX", "check_shaper_fits", "stage_taps",
-           "layout_context", "BUFFER_NOTE"]
+           "layout_context", "schedule_context", "BUFFER_NOTE"]
 
 SHAPER_INDEX_MAX = (1 << 16) - 1
 """Largest shaper tick count, delay, delay-line length and offset: the state's ``shaper_tick`` and
@@ -147,3 +147,19 @@ def layout_context(shaper) -> dict:
     return {"layout": shaper.layout, "mirrored": mirrored, "copies": line_copies(shaper.layout),
             "kernel": f"cg_shaper_step{suffix}", "fill": f"cg_shaper_fill{suffix}",
             "note": " (mirrored layout: each sample stored twice, no index wrap)" if mirrored else ""}
+
+
+def schedule_context(schedule, n_stages: int) -> dict:
+    """A scheduled shaper's part of a shaper context, the same for the float and fixed targets: the
+    point count, the initial point, the grid as comment text, and the C expressions of the current
+    point's stage table and (fixed point) shifts. ``schedule`` is a :class:`codegen.tables.ShaperSchedule`."""
+    from codegen.emit.ctext import comment_text
+
+    unit = comment_text(schedule.unit)
+    lines = [f"{i}: {schedule.parameter} = {v:g} {unit}" for i, v in enumerate(schedule.values)]
+    return {"points": len(schedule.values), "initial_point": schedule.initial,
+            "parameter": comment_text(schedule.parameter), "point_lines": lines,
+            # the point is read once per shaper sample into a local (a monitor may change it meanwhile)
+            "point_local": "const uint32_t point = (uint32_t)s->shaper_point;",
+            "stage_table": f"&shaper_stages[point * {n_stages}u]",
+            "shift_table": f"&shaper_shifts[point * {n_stages}u]"}

@@ -138,16 +138,21 @@ class ShaperStageQ:
     shift : int
         Fraction bits of the weights (the tap sum is shifted right by it, round half up).
     ideal : tuple of float
+    line_length : int
+        A delay line longer than the taps need (samples), 0 for none (a scheduled shaper's stage:
+        :class:`codegen.tables.ShaperStage`).
     """
 
     delays: tuple[int, ...]
     amps: tuple[int, ...]
     shift: int
     ideal: tuple[float, ...]
+    line_length: int = 0
 
     @property
     def length(self) -> int:
-        return self.delays[-1] + 1
+        """Delay-line length (samples): largest delay + 1, or ``line_length`` when that is longer."""
+        return max(self.delays[-1] + 1, self.line_length)
 
     @property
     def l1(self) -> float:
@@ -238,8 +243,9 @@ def choose_scale(value, t: FixedTarget, *, max_input: int, where: str, max_shift
     return best
 
 
-def quantize_stage(delays, amplitudes, t: FixedTarget, where: str) -> ShaperStageQ:
-    """Shaper taps summing to exactly one, in the most precise format whose tap sum cannot overflow."""
+def quantize_stage(delays, amplitudes, t: FixedTarget, where: str, *, line_length: int = 0) -> ShaperStageQ:
+    """Shaper taps summing to exactly one, in the most precise format whose tap sum cannot overflow
+    (``line_length``: see :class:`ShaperStageQ`)."""
     from codegen.shaper.quantize import quantize_amplitudes
 
     for k in range(0, t.word_bits - 1):
@@ -251,6 +257,7 @@ def quantize_stage(delays, amplitudes, t: FixedTarget, where: str) -> ShaperStag
         if min(amps) < t.min_word:
             continue
         if sum(abs(a) for a in amps) * (1 << (t.word_bits - 1)) + (1 << (shift - 1)) <= t.max_acc:
-            return ShaperStageQ(tuple(int(d) for d in delays), tuple(amps), shift, tuple(float(a) for a in amplitudes))
+            return ShaperStageQ(tuple(int(d) for d in delays), tuple(amps), shift, tuple(float(a) for a in amplitudes),
+                                int(line_length))
     raise BuildError(f"shaper.type: got a {where} with amplitudes {[float(a) for a in amplitudes]!r}, expected "
                      f"amplitudes that fit a {t.name} {t.word_bits}-bit tap format")

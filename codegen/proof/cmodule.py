@@ -62,6 +62,7 @@ class CController:
         self._init = gen.fn("init")
         self._reset = gen.fn("reset")
         self._set_shaper = gen.fn("set_shaper")
+        self._set_point = gen.fn("set_shaper_point") if gen.context.get("shaper_scheduled") else None
         self.step = self._bind(gen.fn("step"))
         self._command = gen.context["command"]
         self._sign_bit = bool(gen.context.get("sign_bit"))
@@ -97,3 +98,7 @@ class CController:
 
     def set_shaper(self, enabled: bool) -> None:
         self._set_shaper(self.s, bool(enabled))
+
+    def set_shaper_point(self, point: int) -> bool:
+        """A scheduled shaper's grid point (``<prefix>_set_shaper_point``); False without a schedule."""
+        return bool(self._set_point(self.s, int(point))) if self._set_point is not None else False

@@ -3,7 +3,8 @@
 A *trace* is the input the controller saw in host closed-loop simulations
 (the equivalence runs of :mod:`codegen.proof.equivalence`: every scenario,
 shaped and unshaped, counter wrap, shaper toggled), recorded as fixed-size
-records: ``kind`` (0 step, 1 reset, 2 shaper off, 3 shaper on), the raw encoder
+records: ``kind`` (0 step, 1 reset, 2 shaper off, 3 shaper on, 4 a scheduled shaper's grid point, the
+point in the count word), the raw encoder
 count and the reference in the target's type. Replaying the records through
 the Python reference gives the expected outputs (DAC code, status, force);
 the bare-metal image on QEMU and its host twin must produce the same bytes.
@@ -39,7 +40,7 @@ __all__ = ["Trace", "record_trace", "replay_reference", "adapter_files", "Target
            "build_target_image", "ram_bytes", "VARIANTS"]
 
 
-STEP, RESET, SHAPER_OFF, SHAPER_ON = 0, 1, 2, 3
+STEP, RESET, SHAPER_OFF, SHAPER_ON, SHAPER_POINT = 0, 1, 2, 3, 4
 DIRECTION_BIT = 31
 """Bit of an output record's status word that carries a sign-bit PWM's direction output (trace records only)."""
 
@@ -101,6 +102,10 @@ class _Recorder:
     def set_shaper(self, enabled):
         self.records.append((SHAPER_ON if enabled else SHAPER_OFF, 0, 0.0))
         self.inner.set_shaper(enabled)
+
+    def set_shaper_point(self, point):
+        self.records.append((SHAPER_POINT, int(point), 0.0))
+        return self.inner.set_shaper_point(point)
 
     def step(self, reference, raw):
         self.records.append((STEP, int(raw), float(reference)))
@@ -168,6 +173,8 @@ def replay_reference(design: Design, trace: Trace, tables: ControllerTables | No
         else:
             if kind == RESET:
                 reset(r, count)
+            elif kind == SHAPER_POINT:
+                ref.set_shaper_point(count)
             else:
                 ref.set_shaper(kind == SHAPER_ON)
             out.append(fmt.pack(*zero))
@@ -268,7 +275,8 @@ def adapter_files(design: Design, target: str, *, variant: str = "generated",
     base["read_direction"] = (f"status |= (uint32_t)state.direction << {DIRECTION_BIT};" if tables.sign_bit
                               else "")
     base.update({"generator_version": __version__, "file_h": ctx["file_h"], "state_type": ctx["state_type"],
-                 "prefix": ctx["prefix"], "sfx": ctx["sfx"], "ctype": ctype, "command": ctx["command"]})
+                 "prefix": ctx["prefix"], "sfx": ctx["sfx"], "ctype": ctype, "command": ctx["command"],
+                 "shaper_scheduled": bool(ctx["shaper_scheduled"]) and variant == "generated"})
     if dense_baseline and fixed:
         if tables.shaper is None:
             raise ValueError("the dense baseline needs a design with a shaper")

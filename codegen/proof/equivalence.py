@@ -100,6 +100,8 @@ def equivalence_runs(design: Design, duration_s: float = 60.0):
     if design.shaper is not None:
         sc = make_scenario("operator", period_s=T, duration_s=duration_s, amplitude_m=A, toggle_shaper=True)
         runs.append(("operator shaper-toggled", sc, True, base))
+    if design.shaper is not None and design.shaper.schedule is not None:
+        runs += scheduled_runs(design, duration_s)
     if _integrates(design):
         # The largest step the block accepts, to the top of the reference range and back (a square wave
         # of half the run): the command saturates longest here, and the anti-windup acts on both edges.
@@ -107,6 +109,37 @@ def equivalence_runs(design: Design, duration_s: float = 60.0):
         sc = make_scenario("square", period_s=T, duration_s=duration_s, amplitude_m=top, square_period_s=duration_s)
         runs.append(("square saturating (reference range)", sc, False, base))
     return runs
+
+
+def point_changes(n_points: int, times_s) -> tuple[tuple[float, int], ...]:
+    """(time s, grid point) changes that visit every point of a scheduled shaper: up the grid from its
+    first point to its last, then down again, one change per time."""
+    order = list(range(n_points)) + list(range(n_points - 2, 0, -1))
+    return tuple((float(t), order[i % len(order)]) for i, t in enumerate(times_s))
+
+
+def scheduled_runs(design: Design, duration_s: float):
+    """The runs of a scheduled shaper: its point changed while the shaper is at rest (the square wave's
+    holds, each change after the shaper settled: the shaped reference must not move), and while it moves
+    (the operator trace, a change every 1/12 of the run, mid-move included)."""
+    from dataclasses import replace
+
+    T = design.sampling.control_period_s
+    A = design.simulation.amplitude
+    assert design.shaper is not None and design.shaper.schedule is not None     # a scheduled design
+    n = len(design.shaper.schedule.values)
+    half = design.simulation.square_period_s / 2.0
+    square = make_scenario("square", period_s=T, duration_s=duration_s, amplitude_m=A,
+                           square_period_s=design.simulation.square_period_s)
+    # Late in each hold: the square wave switches every half period, and the shaper has settled by then
+    # when its span is shorter than 0.9 of it (else the change is one in motion, still a valid run).
+    rest = [half * (k + 0.9) for k in range(int(duration_s / half)) if half * (k + 0.9) < duration_s]
+    operator = make_scenario("operator", period_s=T, duration_s=duration_s, amplitude_m=A)
+    moving = [duration_s * k / 12.0 for k in range(1, 12)]
+    return [("square schedule-at-rest", replace(square, point_schedule=point_changes(n, rest)), True,
+             design.simulation.encoder_start_count),
+            ("operator schedule-moving", replace(operator, point_schedule=point_changes(n, moving)), True,
+             design.simulation.encoder_start_count)]
 
 
 def _integrates(design: Design) -> bool:

@@ -113,14 +113,18 @@ class _Integrator:
 
 class _Stage:
     def __init__(self, st, owner):
-        self.delays = list(st.delays)
-        self.amps = list(st.amps)
-        self.shift = st.shift
-        self.bias = 1 << (st.shift - 1)
+        self.set_taps(st)
         self.length = st.length
         self.buf = [0] * self.length
         self.head = 0
         self.owner = owner
+
+    def set_taps(self, st) -> None:
+        """Use the taps and shift of ``st`` (same line length); the line keeps its samples."""
+        self.delays = list(st.delays)
+        self.amps = list(st.amps)
+        self.shift = st.shift
+        self.bias = 1 << (st.shift - 1)
 
     def fill(self, v: int) -> None:
         self.buf = [v] * self.length
@@ -180,6 +184,9 @@ class FixedReference:
         self.integrator = _Integrator(tables.integrator, self) if tables.integrator is not None else None
         sh = tables.shaper
         self.stages = [_Stage(s, self) for s in sh.stages] if sh is not None else []
+        self._points = sh.points if sh is not None else ()
+        base_schedule = tables.base.shaper.schedule if tables.base.shaper is not None else None
+        self._initial = base_schedule.initial if base_schedule is not None else 0
         self._decimation = sh.decimation if sh is not None else 1
         self._span = sh.span_samples if sh is not None else 0
         self.init()
@@ -222,6 +229,9 @@ class FixedReference:
         self.status = 0
         self.shaper_enabled = bool(self.stages)
         self.shaper_settle = 0
+        self.shaper_point = 0
+        if self._points:
+            self.set_shaper_point(self._initial)
         self.events = dict.fromkeys(FIXED_EVENT_COUNTERS.values(), 0)
         self.prefilter.zero()
         self.controller.zero()
@@ -259,6 +269,17 @@ class FixedReference:
     def set_shaper(self, enabled: bool) -> None:
         """Select the shaped (True) or the raw (False) reference; the shaper keeps running either way."""
         self.shaper_enabled = bool(enabled) and bool(self.stages)
+
+    def set_shaper_point(self, point: int) -> bool:
+        """A scheduled shaper: use the taps of grid point ``point`` from the next shaper sample on (the
+        delay lines keep their samples). Returns False, changing nothing, for a point outside the grid
+        or a shaper that is not scheduled (as ``<prefix>_set_shaper_point``)."""
+        if not self._points or not 0 <= int(point) < len(self._points):
+            return False
+        self.shaper_point = int(point)
+        for st, table in zip(self.stages, self._points[self.shaper_point]):
+            st.set_taps(table)
+        return True
 
     # ------------------------------------------------------------------ blocks
     def _delta(self, count: int) -> int:

@@ -204,12 +204,22 @@ class _Integrator:
 
 
 class _ShaperStage:
-    def __init__(self, stage, T):
-        self.delays = list(stage.delays)
-        self.amps = [T(a) for a in stage.amplitudes]
+    """One stage: a delay line and its taps. ``delta`` (a scheduled shaper's form): the taps weigh each
+    sample's difference from the newest one, ``y = x + sum a_k (line[head - d_k] - x)``, so that a line
+    at rest gives exactly its value whatever the taps (the tables switch without a jump)."""
+
+    def __init__(self, stage, T, *, delta: bool = False):
+        self.T = T
+        self.delta = delta
         self.length = stage.length
+        self.set_taps(stage)
         self.buf = [T(0.0)] * self.length
         self.head = 0
+
+    def set_taps(self, stage) -> None:
+        """Use the taps of ``stage`` (same line length); the line keeps its samples."""
+        self.delays = list(stage.delays)
+        self.amps = [self.T(a) for a in stage.amplitudes]
         # (delay, amplitude) of the taps after the first, for the accumulation loop.
         self._d0, self._a0 = self.delays[0], self.amps[0]
         self._rest = list(zip(self.delays[1:], self.amps[1:]))
@@ -227,6 +237,11 @@ class _ShaperStage:
         buf = self.buf
         buf[head] = x
         # Python's negative indices wrap exactly as the C's "+ length" does (head - d > -L).
+        if self.delta:
+            acc = self._a0 * (buf[head - self._d0] - x)
+            for d, a in self._rest:
+                acc = acc + a * (buf[head - d] - x)
+            return x + acc
         acc = self._a0 * buf[head - self._d0]
         for d, a in self._rest:
             acc = acc + a * buf[head - d]
@@ -285,7 +300,9 @@ class FloatReference:
         self.controller = _Cascade(rest, tables.controller_steady[:len(rest)], tables.controller_dc, T)
         self.integrator = _Integrator(tables.anti_windup, T) if tables.anti_windup is not None else None
         sh = tables.shaper
-        self.stages = [_ShaperStage(s, T) for s in sh.stages] if sh is not None else []
+        self._schedule = sh.schedule if sh is not None else None
+        delta = self._schedule is not None         # a scheduled shaper's difference form
+        self.stages = [_ShaperStage(s, T, delta=delta) for s in sh.stages] if sh is not None else []
         self._decimation = sh.decimation if sh is not None else 1
         self._span = sh.span_samples if sh is not None else 0
         self.init()
@@ -306,6 +323,9 @@ class FloatReference:
         self.status = 0
         self.shaper_enabled = bool(self.stages)
         self.shaper_settle = 0
+        self.shaper_point = 0
+        if self._schedule is not None:
+            self.set_shaper_point(self._schedule.initial)
         self.events = dict.fromkeys(EVENT_COUNTERS.values(), 0)
         for c in (self.prefilter, self.controller):
             for s in c.z:
@@ -350,6 +370,18 @@ class FloatReference:
     def set_shaper(self, enabled: bool) -> None:
         """Select the shaped (True) or the raw (False) reference; the shaper keeps running either way."""
         self.shaper_enabled = bool(enabled) and bool(self.stages)
+
+    def set_shaper_point(self, point: int) -> bool:
+        """A scheduled shaper: use the taps of grid point ``point`` from the next shaper sample on (the
+        delay lines keep their samples). Returns False, changing nothing, for a point outside the grid
+        or a shaper that is not scheduled (as ``<prefix>_set_shaper_point``)."""
+        sch = self._schedule
+        if sch is None or not 0 <= int(point) < len(sch.points):
+            return False
+        self.shaper_point = int(point)
+        for st, table in zip(self.stages, sch.points[self.shaper_point]):
+            st.set_taps(table)
+        return True
 
     # ------------------------------------------------------------------ blocks
     def _clamp_reference(self, r):

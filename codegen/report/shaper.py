@@ -18,6 +18,7 @@ from codegen.report.paper import PUBLISHED_MODES, paper_reported
 
 if TYPE_CHECKING:
     from codegen.shaper.design import ShaperDesign
+    from codegen.shaper.schedule import ScheduleVibration
     from codegen.shaper.vibration import SensitivityCurve
 
 __all__ = ["ShaperResult", "compute_shaper", "staircase"]
@@ -68,6 +69,8 @@ class ShaperResult:
     conv_instant_s: float
     paper: bool = True
     reference_label: str = "reference (m)"
+    schedule: ScheduleVibration | None = None
+    """A scheduled shaper's residual vibration over its parameter's range, or None."""
 
     def to_dict(self) -> dict:
         sd = self.design
@@ -89,6 +92,8 @@ class ShaperResult:
             "residual_vibration": self.residual,
             "discretization": self.discretization,
         }
+        if self.schedule is not None:
+            out["schedule_vibration"] = self.schedule.to_dict()
         if not self.paper:
             return out
         return {
@@ -113,6 +118,18 @@ class ShaperResult:
                 f"{self.reference_label.split('(')[-1].rstrip(')')}")
         marks = "design modes (dotted) and the paper's published modes (dashed) marked" if self.paper else \
             "design modes (dotted) marked"
+        extra = []
+        if self.schedule is not None:
+            sv = self.schedule
+            self.schedule.plot(folder / "shaper_schedule.png")
+            worst = {k: sv.worst(k) for k in sv.curves}
+            fixed = ", ".join(f"{k} {v:.3g}" for k, v in worst.items() if k != "scheduled")
+            extra.append(Figure(
+                "shaper_schedule.png",
+                f"Residual vibration (worst over the modes, floored at 1e-6) against {sv.parameter} over "
+                f"{sv.values[0]:g} to {sv.values[-1]:g} {sv.unit}: the scheduled shaper at the grid point nearest "
+                f"each value ({len(sv.points)} points, dotted; worst {worst['scheduled']:.3g}) beside fixed shapers "
+                f"designed at the nominal modes (worst {fixed})."))
         return [
             Figure("shaper_impulses.png",
                    f"The impulse sequence: {len(sd.amplitudes)} continuous impulses over {sd.duration_s:.3f} s "
@@ -124,6 +141,7 @@ class ShaperResult:
             Figure("shaper_convolution.png",
                    f"{conv}: (a) IS(tau) and r(tau); (b) r(-tau); "
                    "(c) r(t - tau) at one instant t over IS(tau); (d) IS * r, continuous and on the grid."),
+            *extra,
         ]
 
 
@@ -151,6 +169,11 @@ def compute_shaper(design, sd=None) -> ShaperResult:
     n = int(round((sd.duration_s + 1.0) / T)) + 1
     t = np.arange(n) * T
     shaped = sd.shape(np.full(n, amp), initial=0.0)
+    schedule = None
+    if design.shaper.schedule is not None:
+        from codegen.shaper.schedule import schedule_vibration
+
+        schedule = schedule_vibration(design)
     return ShaperResult(sd, tol, sd.residual_vibration(), sd.discretization_table(periods),
                         sd.frequency_sensitivity(tolerance=tol), at_published, paper_len, amp, t, shaped,
-                        round(0.6 * sd.duration_s, 3), q.paper, f"{q.reference.name} ({q.reference.unit})")
+                        round(0.6 * sd.duration_s, 3), q.paper, f"{q.reference.name} ({q.reference.unit})", schedule)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_impulses", "plot_sensitivity", "plot_robustness"]
+__all__ = ["plot_impulses", "plot_sensitivity", "plot_robustness", "plot_schedule_vibration"]
 
 
 def _figure(rows: int = 1, height: float = 3.2):
@@ -85,4 +85,24 @@ def plot_robustness(table, path) -> None:
         title += f"; recommended: {table.recommendation.candidate.name}"
     ax2.set_title(title)
     ax2.legend(fontsize=7, ncol=2)
+    _save(plt, fig, path)
+
+
+def plot_schedule_vibration(sv, path) -> None:
+    """Each shaper's worst V (-) over the modes against the scheduled parameter: the scheduled shaper
+    (grid points marked) beside the fixed ones designed at the nominal modes."""
+    plt, fig, (ax,) = _figure(1, 4.0)
+    styles = {"scheduled": dict(color="C0", lw=2.0)}
+    for k, (name, v) in enumerate(sv.curves.items()):
+        ax.plot(sv.values, np.maximum(v, 1e-6), label=f"{name} ({sv.durations_s[name]:.3g} s)",
+                **styles.get(name, dict(color=f"C{k + 1}", lw=1.2)))
+    for p in sv.points:
+        ax.axvline(p, color="C0", ls=":", lw=0.7)
+    ax.axvline(sv.nominal, color="grey", lw=0.8)
+    ax.axhline(sv.tolerance, color="r", ls="--", lw=0.8, label=f"tolerance {sv.tolerance:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"{sv.parameter} ({sv.unit})")
+    ax.set_ylabel("worst V over the modes (-)")
+    ax.set_title(f"Residual vibration against {sv.parameter}: the scheduled shaper (its grid dotted) and fixed ones")
+    ax.legend(fontsize=8)
     _save(plt, fig, path)

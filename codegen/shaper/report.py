@@ -36,6 +36,12 @@ Keys (SI units; every number a finite float):
 ``payload_robustness``
     :meth:`codegen.shaper.robustness.RobustnessTable.to_dict`, or null without a payload range
     (without an uncertain parameter, for a plant kind other than the pendulum closed on its slider).
+``schedule``
+    null without ``[shaper.schedule]``; else :meth:`codegen.shaper.schedule.ScheduledShaper.to_dict`
+    (``parameter``, ``unit``, ``values``, ``nominal``, ``initial_point``, ``points``: each value's modes,
+    duration and taps) with ``l1_gain`` (the bound's G of :attr:`codegen.tables.ShaperSchedule.l1_gain`)
+    and ``vibration``: :meth:`codegen.shaper.schedule.ScheduleVibration.to_dict`, the worst V over the
+    modes against the parameter for the scheduled shaper and the fixed ones (``curves``).
 """
 
 from __future__ import annotations
@@ -102,8 +108,19 @@ def shaper_section(design, shaper_design=None) -> dict:
         "discretization": sd.discretization_table(),
         "insensitivity": bands,
         "payload_robustness": table.to_dict() if table else None,
+        "schedule": _schedule_section(design),
     }
     return _finite(section)
+
+
+def _schedule_section(design) -> dict | None:
+    if design.shaper.schedule is None:
+        return None
+    from codegen.shaper.schedule import schedule_vibration, scheduled_shaper
+
+    sched = scheduled_shaper(design)
+    assert sched is not None            # the design has a [shaper.schedule]
+    return {**sched.to_dict(), "vibration": schedule_vibration(design, sched).to_dict()}
 
 
 def format_shaper_text(section: dict) -> list[str]:
@@ -139,4 +156,12 @@ def format_shaper_text(section: dict) -> list[str]:
                          f"({rec['extra_duration_vs_zvd_s']:+.4f} s vs nominal ZVD)")
         else:
             lines.append("    no candidate meets the tolerance")
+    sch = section.get("schedule")
+    if sch:
+        vals = ", ".join(f"{v:g}" for v in sch["values"])
+        swept = sch["vibration"]["values"]
+        lines.append(f"  scheduled on {sch['parameter']} = {vals} {sch['unit']} (init: point {sch['initial_point']}),"
+                     f" worst V over {swept[0]:g}..{swept[-1]:g} {sch['unit']}:")
+        for name, c in sch["vibration"]["curves"].items():
+            lines.append(f"    {name:<12} {c['duration_s']:7.4f} s  worst V {c['worst_vibration']:.4f}")
     return lines

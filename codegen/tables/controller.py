@@ -14,13 +14,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 
 from codegen.design import Design
 from codegen.design.antiwindup import resolve_anti_windup
 from codegen.discrete import DiscreteSystem, Section, discretize, integrator_count, split_integrator
 from codegen.errors import BuildError
 
-__all__ = ["ShaperStage", "ShaperTables", "stored_samples", "line_copies", "AntiWindup", "ControllerTables",
+__all__ = ["ShaperStage", "ShaperSchedule", "ShaperTables", "stored_samples", "line_copies", "AntiWindup",
+           "ControllerTables",
            "controller_tables", "steady_state", "STATUS_BITS", "EVENT_COUNTERS"]
 
 # Bits of the status word returned by the generated step (and the reference's .status).
@@ -55,15 +57,19 @@ class ShaperStage:
         Tap delays in shaper samples, strictly increasing, starting at 0 or more.
     amplitudes : tuple of float
         Tap weights (-), summing to 1.
+    line_length : int
+        A delay line longer than the taps need (samples), 0 for none: a scheduled shaper's stage
+        keeps one line across its tables, as long as the longest of them needs.
     """
 
     delays: tuple[int, ...]
     amplitudes: tuple[float, ...]
+    line_length: int = 0
 
     @property
     def length(self) -> int:
-        """Delay-line length: largest delay + 1 (samples)."""
-        return self.delays[-1] + 1
+        """Delay-line length (samples): largest delay + 1, or ``line_length`` when that is longer."""
+        return max(self.delays[-1] + 1, self.line_length)
 
 
 def line_copies(layout: str) -> int:
@@ -75,6 +81,46 @@ def stored_samples(shaper) -> int:
     """Samples the generated C's delay lines occupy for ``shaper`` (a :class:`ShaperTables` or
     :class:`~codegen.tables.fixed.FixedShaper`): each stage's length, twice it when mirrored."""
     return line_copies(shaper.layout) * shaper.buffer_samples
+
+
+@dataclass(frozen=True)
+class ShaperSchedule:
+    """The tables of a shaper that follows a plant parameter (``[shaper.schedule]``).
+
+    Attributes
+    ----------
+    parameter : str
+        The plant parameter followed.
+    unit : str
+        Its unit.
+    values : tuple of float
+        The grid (``unit``), strictly increasing.
+    points : tuple of tuple of ShaperStage
+        The stages at each value; stage k has the same ``length`` at every point (the delay line
+        is one, the taps change).
+    initial : int
+        The point ``init`` selects: the value nearest the parameter's nominal one.
+    """
+
+    parameter: str
+    unit: str
+    values: tuple[float, ...]
+    points: tuple[tuple[ShaperStage, ...], ...]
+    initial: int
+
+    @property
+    def l1_gain(self) -> float:
+        """The largest over the points of the product of the stages' sums of |taps| (-): 1 for shapers
+        with positive taps.
+
+        Each stage's taps sum to 1, so whatever the points its stages ran at, the shaped reference is
+        a combination of the reference's last ``span_samples + 1`` samples with weights summing to 1
+        and of l1 norm at most this gain G. Hence, over a window where the reference spans R = max - min,
+        the shaped reference stays within [min - (G - 1) R / 2, max + (G - 1) R / 2], and a change of
+        point moves it by at most G R against the same run without the change (rounding aside: a few
+        units in the last place per stage). At rest R = 0: no move at all (exactly, by the kernels'
+        construction)."""
+        return max(float(np.prod([sum(abs(a) for a in st.amplitudes) for st in pt])) for pt in self.points)
 
 
 @dataclass(frozen=True)
@@ -91,15 +137,21 @@ class ShaperTables:
     layout : str
         ``"compact"`` or ``"mirrored"``: how the C stores the delay lines
         (:data:`codegen.design.shaper_section.LAYOUTS`).
+    schedule : ShaperSchedule or None
+        The per-value tables of a scheduled shaper (``stages`` is then its initial point's).
     """
 
     decimation: int
     structure: str
     stages: tuple[ShaperStage, ...]
     layout: str = "compact"
+    schedule: ShaperSchedule | None = None
 
     @property
     def taps(self) -> int:
+        """Taps of the stages (of every point, for a scheduled shaper: the tables in flash)."""
+        if self.schedule is not None:
+            return sum(len(s.delays) for pt in self.schedule.points for s in pt)
         return sum(len(s.delays) for s in self.stages)
 
     @property
@@ -115,7 +167,10 @@ class ShaperTables:
     @property
     def span_samples(self) -> int:
         """Shaper samples for which the output still moves after the input last changed: the
-        sum of the stages' largest delays (the SHAPER_TRANSIENT status bit's duration)."""
+        sum of the stages' largest delays (the SHAPER_TRANSIENT status bit's duration); for a
+        scheduled shaper, the largest over its points of each stage's."""
+        if self.schedule is not None:
+            return sum(max(pt[k].delays[-1] for pt in self.schedule.points) for k in range(len(self.stages)))
         return sum(max(s.delays) for s in self.stages)
 
 
@@ -279,10 +334,43 @@ def _shaper_tables(design: Design) -> ShaperTables | None:
 
     sd = design_shaper(design)
     structure = design.shaper.structure
+    if design.shaper.schedule is not None:
+        return _scheduled_tables(design, structure, int(sd.discrete.decimation))
+    return ShaperTables(int(sd.discrete.decimation), structure, _stages_of(sd, structure), design.shaper.layout)
+
+
+def _stages_of(sd, structure: str) -> tuple[ShaperStage, ...]:
     sources = sd.discrete_stages if structure == "cascade" else (sd.discrete,)
-    stages = tuple(ShaperStage(tuple(int(t.delay_samples) for t in d.taps), tuple(float(t.amplitude) for t in d.taps))
-                   for d in sources)
-    return ShaperTables(int(sd.discrete.decimation), structure, stages, design.shaper.layout)
+    return tuple(ShaperStage(tuple(int(t.delay_samples) for t in d.taps), tuple(float(t.amplitude) for t in d.taps))
+                 for d in sources)
+
+
+def _scheduled_tables(design: Design, structure: str, decimation: int) -> ShaperTables:
+    from codegen.errors import DesignError
+    from codegen.shaper.schedule import scheduled_shaper
+
+    assert design.shaper is not None        # only called for a design with a [shaper]
+    if design.shaper.layout != "compact":     # a Design built with dataclasses.replace skips the file's check
+        raise DesignError.single("shaper.layout", design.shaper.layout,
+                                 "'compact' with a [shaper.schedule] (the scheduled shaper's table-driven kernel "
+                                 "runs on the compact delay lines)")
+    spec = design.shaper
+    assert spec is not None             # only called for a design with a [shaper]
+    sched = scheduled_shaper(design)
+    assert sched is not None            # the design has a [shaper.schedule]
+    raw = [_stages_of(d, structure) for d in sched.designs]
+    lengths = [max(pt[k].length for pt in raw) for k in range(len(raw[0]))]
+    points = tuple(tuple(ShaperStage(st.delays, st.amplitudes, lengths[k]) for k, st in enumerate(pt)) for pt in raw)
+    need = sum(lengths)
+    if need > spec.max_buffer_samples:
+        longest = sched.values[int(np.argmax([sum(s.length for s in p) for p in raw]))]
+        raise DesignError.single(
+            "shaper.max_buffer_samples", spec.max_buffer_samples,
+            f"at least {need} samples: the scheduled {structure} shaper's delay lines are as long as its longest "
+            f"point needs ({sched.parameter} = {longest:g} {sched.unit}); raise the limit, lengthen "
+            f"shaper.period_s or narrow shaper.schedule.values")
+    schedule = ShaperSchedule(sched.parameter, sched.unit, sched.values, points, sched.initial)
+    return ShaperTables(decimation, structure, points[sched.initial], spec.layout, schedule)
 
 
 def controller_tables(design: Design) -> ControllerTables:

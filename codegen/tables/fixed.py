@@ -107,6 +107,8 @@ class FixedShaper:
     structure: str
     stages: tuple[ShaperStageQ, ...]
     layout: str = "compact"
+    points: tuple[tuple[ShaperStageQ, ...], ...] = ()
+    """A scheduled shaper's stages at each grid point (``stages`` is the initial point's); empty otherwise."""
 
     @property
     def buffer_samples(self) -> int:
@@ -120,13 +122,15 @@ class FixedShaper:
 
     @property
     def taps(self) -> int:
-        return sum(len(s.delays) for s in self.stages)
+        """Taps of the stages (of every point, for a scheduled shaper: the tables in flash)."""
+        return sum(len(s.delays) for pt in (self.points or (self.stages,)) for s in pt)
 
     @property
     def span_samples(self) -> int:
         """Shaper samples for which the output still moves after the input last changed: the
-        sum of the stages' largest delays (the SHAPER_TRANSIENT status bit's duration)."""
-        return sum(max(s.delays) for s in self.stages)
+        sum of the stages' largest delays (the SHAPER_TRANSIENT status bit's duration; the largest
+        over the points of each stage's, for a scheduled shaper)."""
+        return sum(max(pt[k].delays[-1] for pt in (self.points or (self.stages,))) for k in range(len(self.stages)))
 
 
 @dataclass(frozen=True)
@@ -285,10 +289,15 @@ def _check_stable(sections, where: str) -> None:
                              f"bounded (a finite l1 norm), so no integrator or unstable pole")
 
 
-def _stage_list(base: ControllerTables, t: FixedTarget) -> list[ShaperStageQ]:
+def _point_stages(base: ControllerTables, t: FixedTarget) -> list[list[ShaperStageQ]]:
+    """The quantized stages of every grid point of a scheduled shaper, or of its one table."""
     if base.shaper is None:
-        return []
-    return [quantize_stage(st.delays, st.amplitudes, t, f"shaper stage {i}") for i, st in enumerate(base.shaper.stages)]
+        return [[]]
+    sch = base.shaper.schedule
+    points = sch.points if sch is not None else (base.shaper.stages,)
+    return [[quantize_stage(st.delays, st.amplitudes, t, f"shaper stage {i}" + (f" at point {p}" if sch else ""),
+                            line_length=st.line_length)
+             for i, st in enumerate(pt)] for p, pt in enumerate(points)]
 
 
 def _radius(coeffs) -> float:
@@ -334,7 +343,11 @@ class _Builder:
             self.pre_f = fixed_realization(base.prefilter.sections)
         with _impulse_budget("controller"):
             self.ctl_f = fixed_realization(base.controller_rest)
-        self.stages = _stage_list(base, t)
+        self.point_stages = _point_stages(base, t)
+        sch = base.shaper.schedule if base.shaper is not None else None
+        self.stages = self.point_stages[sch.initial if sch is not None else 0]
+        # each stage's l1 gain: the largest over the points (a scheduled shaper may run any of them)
+        self.stage_l1 = [max(pt[k].l1 for pt in self.point_stages) for k in range(len(self.stages))]
         self.kb = None
         if self.aw is not None and self.aw.mode == "back_calculation":
             # (u_sat - u) spans two words at most: |d| <= 2^W - 1.
@@ -375,9 +388,9 @@ class _Builder:
         ref_hi = min(to_fixed(lim.reference_range[1], rf.frac_bits), rf.max_int)
         b_ref = max(abs(ref_lo), abs(ref_hi)) * rf.lsb
         chain, linear = [b_ref], [b_ref]
-        for st in self.stages:                      # each stage: l1 gain, then one LSB of rounding
-            chain.append(st.l1 * chain[-1] + rf.lsb)
-            linear.append(st.l1 * linear[-1])
+        for l1 in self.stage_l1:                    # each stage: l1 gain, then one LSB of rounding
+            chain.append(l1 * chain[-1] + rf.lsb)
+            linear.append(l1 * linear[-1])
         total = max(chain)
         ref_bound = NodeBound(max(linear), total - max(linear), max(linear) / b_ref if b_ref else 1.0)
         xf = self.fmt(fr["position"])
@@ -431,8 +444,8 @@ def _iterate(b: _Builder) -> tuple[dict, dict]:
     t, h = b.t, b.spec.headroom
     # First guess: the float cascades' linear bounds (no rounding).
     ref0 = max(abs(v) for v in b.base.reference_range)
-    for st in b.stages:
-        ref0 *= max(1.0, st.l1)
+    for l1 in b.stage_l1:
+        ref0 *= max(1.0, l1)
     x0 = max(max(abs(v) for v in b.base.measured_range), max(abs(v) for v in b.base.reference_range))
     with _impulse_budget("prefilter"):
         pre0 = cascade_bounds([s.as_tuple() for s in b.pre_f], ref0, [0.0] * len(b.pre_f))
@@ -635,7 +648,9 @@ def _fixed_tables(design: Design, target: str, base: ControllerTables | None) ->
                list(act.range_v) if act.kind == "dac" else act.period_counts)
     shaper = None
     if base.shaper is not None:
-        shaper = FixedShaper(base.shaper.decimation, base.shaper.structure, tuple(b.stages), base.shaper.layout)
+        points = tuple(tuple(pt) for pt in b.point_stages) if base.shaper.schedule is not None else ()
+        shaper = FixedShaper(base.shaper.decimation, base.shaper.structure, tuple(b.stages), base.shaper.layout,
+                             points)
     return FixedTables(
         target=t, spec=spec, base=base, nodes=tuple(nodes), ref_lo=ref_lo, ref_hi=ref_hi, x_lo=x_lo, x_hi=x_hi,
         reset_scale=reset, count_limit=count_limit, count_scale=count_scale, adc_offset=adc_offset, error=err,

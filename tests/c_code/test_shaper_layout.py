@@ -31,7 +31,7 @@ from codegen.tables import controller_tables
 from codegen.tables.fixed import fixed_tables
 
 from fixed.states import c_state, compact_shaper_buf, mirror_halves, ref_state
-from shipped import event_inputs
+from shipped import event_inputs, without_tables
 
 DESIGNS = [d for d in builtin_design_names() if d != "qft_example"]
 # The fast lane: the pendulum on every target; the full run: every shipped design.
@@ -45,8 +45,14 @@ def mirrored(design):
                                           max_buffer_samples=max(need, design.shaper.max_buffer_samples)))
 
 
+def unscheduled(design):
+    """A scheduled shaper runs on compact lines only (``shaper.layout``), so the gantry crane's is taken
+    without its schedule here: the fixed shaper at its nominal cable length."""
+    return replace(design, shaper=replace(design.shaper, schedule=None))
+
+
 def _build(name: str, target: str):
-    base = load_design(f"builtin:{name}")
+    base = unscheduled(load_design(f"builtin:{name}"))
     design = mirrored(base)
     try:
         files = generate(design, target)
@@ -102,7 +108,7 @@ def test_mirrored_layout_drives_the_nonlinear_plant_like_the_reference(target):
     fixed-point target; the step-for-step test above covers every target)."""
     import codegen
 
-    design = mirrored(load_design("builtin:gantry_crane"))
+    design = mirrored(unscheduled(load_design("builtin:gantry_crane")))
     result = codegen.verify(design, target, duration_s=4.0)
     assert result.identical, result.to_dict()
 
@@ -126,6 +132,7 @@ def _text_with(field_line: str) -> bytes:
     from importlib import resources
 
     text = (resources.files("codegen.design") / "builtin" / "gantry_crane.toml").read_text()
+    text = without_tables(text, "[shaper.schedule]")        # see unscheduled()
     assert "\nstructure = " in text
     return text.replace("\nstructure = ", f"\n{field_line}\nstructure = ", 1).encode()
 
@@ -141,7 +148,7 @@ def test_the_layout_field_is_validated():
 
 
 def test_max_buffer_samples_counts_both_halves():
-    design = load_design("builtin:gantry_crane")
+    design = unscheduled(load_design("builtin:gantry_crane"))
     need = controller_tables(design).shaper.buffer_samples
     tight = replace(design, shaper=replace(design.shaper, layout="mirrored", max_buffer_samples=2 * need - 1))
     with pytest.raises(DesignError) as e:

@@ -93,6 +93,7 @@ def load_design_text_ok(text: str) -> bool:
 
 def test_write_refuses_keys_it_cannot_rewrite(tmp_path, trace_csv, capsys):
     text = (resources.files("codegen.design") / "builtin" / "gantry_crane.toml").read_text()
+    text = without_tables(text, "[shaper.schedule]")   # refused on its own: the next test
     assert "[shaper]" in text
     head, _, tail = text.partition("\n[shaper]")
     body, sep, rest = tail.partition("\n[")
@@ -107,4 +108,17 @@ def test_write_refuses_keys_it_cannot_rewrite(tmp_path, trace_csv, capsys):
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("codegen identify: design.shaper: got 'keys in another form', expected a [shaper] table "
                            "whose mode_source, explicit_modes"), line
+    assert path.read_bytes() == before
+
+
+def test_write_refuses_a_scheduled_shaper(tmp_path, trace_csv, capsys):
+    """Identified modes are one operating point's: a file whose shaper follows a parameter
+    ([shaper.schedule], the gantry crane's cable length) is left as it was, with one line saying why."""
+    path = tmp_path / "crane.toml"
+    path.write_text((resources.files("codegen.design") / "builtin" / "gantry_crane.toml").read_text())
+    before = path.read_bytes()
+    assert main(["identify", "--design", str(path), "--trace", str(trace_csv), "--write", "--max-frequency", "40",
+                 "--memory", "8"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("codegen identify: design.shaper.schedule: got 'L', expected no [shaper.schedule]"), line
     assert path.read_bytes() == before

@@ -313,6 +313,28 @@ def test_kind_report_builds_in_the_design_own_quantities(name, kind_reports, kin
 
 
 @pytest.mark.slow
+def test_the_scheduled_shaper_is_in_the_crane_report(kind_reports, kind_designs):
+    """The crane ships a shaper scheduled on its cable length: the report plots the residual vibration against
+    L for it beside the fixed ZVD and EI, and metrics.json has the curves; the scheduled one is the lowest."""
+    from codegen.shaper.schedule import schedule_vibration
+
+    folder, status, _, err = kind_reports["gantry_crane"]
+    assert status == 0, err
+    metrics = _strict((folder / "metrics.json").read_text())
+    names = [f["name"] for figs in metrics["figures"].values() for f in figs]
+    assert "shaper_schedule.png" in names
+    sv = metrics["shaper"]["schedule_vibration"]
+    assert sv["parameter"] == "L" and sv["points"] == [0.4, 0.5, 0.6, 0.7, 0.8]
+    want = schedule_vibration(kind_designs["gantry_crane"]).to_dict()
+    _same(sv, want, "schedule_vibration")
+    worst = {k: c["worst_vibration"] for k, c in sv["curves"].items()}
+    assert set(worst) == {"scheduled", "fixed zvd", "ei"}
+    assert worst["scheduled"] < min(worst["fixed zvd"], worst["ei"])
+    for name in KINDS[1:]:
+        assert "schedule_vibration" not in _strict((kind_reports[name][0] / "metrics.json").read_text())["shaper"]
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", KINDS)
 def test_kind_report_has_no_pendulum_words(name, kind_reports, kind_designs):
     folder, status, _, err = kind_reports[name]

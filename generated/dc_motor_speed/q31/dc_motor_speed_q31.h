@@ -96,8 +96,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 3 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
-#error "Regenerate: dc_motor_speed_q31.h was generated for cg_runtime version 3, fixed-point version 1"
+#if CG_RUNTIME_VERSION != 4 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
+#error "Regenerate: dc_motor_speed_q31.h was generated for cg_runtime version 4, fixed-point version 1"
 #endif
 #if !defined(CG_RUNTIME_ANTI_WINDUP_VERSION) || CG_RUNTIME_ANTI_WINDUP_VERSION != 1
 #error "Regenerate: dc_motor_speed_q31.h was generated for the cg_runtime anti-windup version 1"

@@ -73,8 +73,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 3
-#error "Regenerate: flexible_joint_f32.h was generated for cg_runtime version 3"
+#if CG_RUNTIME_VERSION != 4
+#error "Regenerate: flexible_joint_f32.h was generated for cg_runtime version 4"
 #endif
 #if !defined(CG_RUNTIME_ANTI_WINDUP_VERSION) || CG_RUNTIME_ANTI_WINDUP_VERSION != 1
 #error "Regenerate: flexible_joint_f32.h was generated for the cg_runtime anti-windup version 1"

@@ -60,6 +60,42 @@ CG_REAL CG_FN(cg_shaper_step)(const cg_shaper_stage_t *stages, uint32_t n_stages
     return x;
 }
 
+CG_REAL CG_FN(cg_shaper_step_delta)(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                    const CG_REAL *amps, CG_REAL *buf, uint16_t *heads, CG_REAL x)
+{
+    for (uint32_t s = 0u; s < n_stages; ++s) {
+        const cg_shaper_stage_t *st = &stages[s];
+        CG_REAL *line = buf + st->buf_offset;
+        const uint16_t *d = delays + st->tap_offset;
+        const CG_REAL *a = amps + st->tap_offset;
+        const uint32_t length = st->length;
+        const uint32_t n = st->n_taps;
+        uint32_t head = (uint32_t)heads[s] + 1u;
+        uint32_t i;
+        CG_REAL acc;
+        if (head == length) {
+            head = 0u;
+        }
+        heads[s] = (uint16_t)head;
+        line[head] = x;
+        /* Each tap weighs its sample's difference from the input: a line at rest gives exactly x. */
+        i = head - d[0];
+        if (i > head) {
+            i += length;
+        }
+        acc = a[0] * (line[i] - x);
+        for (uint32_t k = 1u; k < n; ++k) {
+            i = head - d[k];
+            if (i > head) {
+                i += length;
+            }
+            acc = acc + a[k] * (line[i] - x);
+        }
+        x = x + acc;
+    }
+    return x;
+}
+
 void CG_FN(cg_shaper_fill)(const cg_shaper_stage_t *stages, uint32_t n_stages, CG_REAL *buf, uint16_t *heads,
                            CG_REAL value)
 {

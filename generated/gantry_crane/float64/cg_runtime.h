@@ -26,7 +26,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#define CG_RUNTIME_VERSION 3 /* 3: the mirrored shaper kernels */
+#define CG_RUNTIME_VERSION 4 /* 3: the mirrored shaper kernels; 4: the scheduled shaper's delta kernels */
 
 /* Bits of the status word of a controller step. */
 #define CG_STATUS_FORCE_SATURATED    0x01u /* command (the plant input) clipped to +-its limit */
@@ -81,6 +81,12 @@ int64_t cg_encoder32_delta(uint32_t *last_count, uint32_t count);
  *     acc = amp[0] * buf[head - delay[0]]; acc = acc + amp[k] * buf[head - delay[k]] ...
  *   (indices modulo length); the stage's output is the next stage's input.
  * cg_shaper_fill: every delay line holds value, every head is 0.
+ * cg_shaper_step_delta: the stages of cg_shaper_step (the same heads and indices), each tap
+ *   weighing its sample's difference from the stage's input x:
+ *     acc = amp[0] * (buf[head - delay[0]] - x); acc = acc + amp[k] * (buf[head - delay[k]] - x) ...
+ *   and the stage's output is x + acc. The taps sum to 1, so this is the same filter; a delay line
+ *   at rest (every sample x) gives exactly x for any taps, so a scheduled shaper's tables (one
+ *   cg_shaper_stage_t array per grid point over the same lines) switch at rest without a jump.
  * cg_shaper_step_mirrored / cg_shaper_fill_mirrored: the same stages, taps, arithmetic and
  *   results on a delay line of 2 * length samples (the mirrored layout, shaper.layout =
  *   "mirrored"): the input is stored at head and at head + length, so the sample delay[k]
@@ -95,6 +101,8 @@ float cg_cascade_step_f32(const float *coeffs, float *state, uint32_t n_sections
 void cg_cascade_preload_f32(const float *steady, float *state, uint32_t n_sections, float value);
 float cg_shaper_step_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
                          const float *amps, float *buf, uint16_t *heads, float x);
+float cg_shaper_step_delta_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                               const float *amps, float *buf, uint16_t *heads, float x);
 void cg_shaper_fill_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, float *buf, uint16_t *heads,
                         float value);
 float cg_shaper_step_mirrored_f32(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
@@ -106,6 +114,8 @@ double cg_cascade_step_f64(const double *coeffs, double *state, uint32_t n_secti
 void cg_cascade_preload_f64(const double *steady, double *state, uint32_t n_sections, double value);
 double cg_shaper_step_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
                           const double *amps, double *buf, uint16_t *heads, double x);
+double cg_shaper_step_delta_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,
+                                const double *amps, double *buf, uint16_t *heads, double x);
 void cg_shaper_fill_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, double *buf, uint16_t *heads,
                         double value);
 double cg_shaper_step_mirrored_f64(const cg_shaper_stage_t *stages, uint32_t n_stages, const uint16_t *delays,

@@ -66,8 +66,8 @@
  *   compiler: arm-none-eabi-gcc (15:12.2.rel1-1) 12.2.1 20221205
  *   emulator: QEMU emulator version 7.2.22 (Debian 1:7.2+dfsg-7+deb12u18+b3)
  *   part  opt  instr/step mean (min-max)  stack B (step)  flash B  const B  RAM B
- *   m4f   -O2  234.1 (220-244)            16              3518     130      11468
- *   m4f   -Os  204.3 (192-217)            16              2840     130      11468
+ *   m4f   -O2  234.1 (220-244)            16              3702     130      11468
+ *   m4f   -Os  204.3 (192-217)            16              2990     130      11468
  * MISRA C:2012 (Cppcheck 2.10 MISRA addon): required-rule findings 0, outside the
  * deviation record cg_misra_deviations.toml 0 (rules deviated: 20.9).
  */
@@ -79,8 +79,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 3
-#error "Regenerate: pendulum_f32.h was generated for cg_runtime version 3"
+#if CG_RUNTIME_VERSION != 4
+#error "Regenerate: pendulum_f32.h was generated for cg_runtime version 4"
 #endif
 
 #define PENDULUM_F32_PERIOD_S 0.001

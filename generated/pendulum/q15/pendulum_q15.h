@@ -100,8 +100,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 3 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
-#error "Regenerate: pendulum_q15.h was generated for cg_runtime version 3, fixed-point version 1"
+#if CG_RUNTIME_VERSION != 4 || !defined(CG_RUNTIME_FIXED_VERSION) || CG_RUNTIME_FIXED_VERSION != 1
+#error "Regenerate: pendulum_q15.h was generated for cg_runtime version 4, fixed-point version 1"
 #endif
 
 #define PENDULUM_Q15_PERIOD_S 0.001

@@ -71,8 +71,8 @@
 
 #include "cg_runtime.h"
 
-#if CG_RUNTIME_VERSION != 3
-#error "Regenerate: pendulum_qft_f32.h was generated for cg_runtime version 3"
+#if CG_RUNTIME_VERSION != 4
+#error "Regenerate: pendulum_qft_f32.h was generated for cg_runtime version 4"
 #endif
 
 #define PENDULUM_QFT_F32_PERIOD_S 0.001

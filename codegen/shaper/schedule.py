@@ -1,0 +1,232 @@
+"""The scheduled shaper: one shaper per value of a plant parameter, designed at the modes there.
+
+``[shaper.schedule]`` names a plant parameter (the pendulum's payload mass ``mp``, a crane's cable
+length ``L``) and a grid of its values. At each value the closed-loop modes of the linearized plant
+with G are computed and tracked from the nominal point outwards (the robustness study's
+continuation, :func:`codegen.shaper.robustness.payload_modes` and
+:func:`~codegen.shaper.robustness.parameter_modes`, so that mode k is the same physical mode at every
+value), and the design's shaper types and options are designed at them (:func:`design_from_modes`).
+The generated C holds the per-value taps and takes the value's index as an input.
+
+Units: the parameter's own (kg for ``mp``); frequencies rad/s; times s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from codegen.errors import DesignError
+from codegen.shaper.design import ShaperDesign, design_from_modes
+from codegen.shaper.modes import ShaperMode, design_modes, pendulum_loop
+
+__all__ = ["ScheduledShaper", "scheduled_shaper", "schedule_modes", "nearest_point", "ScheduleVibration",
+           "schedule_vibration", "SWEEP_SAMPLES"]
+
+SWEEP_SAMPLES = 61
+"""Values of the scheduled parameter the residual-vibration comparison sweeps (evenly over its range)."""
+
+
+def nearest_point(values: Sequence[float], value: float) -> int:
+    """Index of the grid value nearest ``value`` (the lower one on a tie)."""
+    v = np.asarray(values, dtype=float)
+    return int(np.argmin(np.abs(v - float(value))))
+
+
+@dataclass(frozen=True)
+class ScheduledShaper:
+    """One designed shaper per grid value of the scheduled parameter.
+
+    Attributes
+    ----------
+    parameter : str
+        The plant parameter followed (``"mp"``: the pendulum's payload mass).
+    unit : str
+        Its unit (``"kg"`` for ``mp``).
+    values : tuple of float
+        The grid (``unit``), strictly increasing.
+    nominal : float
+        The parameter's nominal value (``unit``).
+    designs : tuple of ShaperDesign
+        The shaper designed at each value's tracked modes (the design's types and options).
+    initial : int
+        The point the C starts at: the value nearest ``nominal``.
+    """
+
+    parameter: str
+    unit: str
+    values: tuple[float, ...]
+    nominal: float
+    designs: tuple[ShaperDesign, ...]
+    initial: int
+
+    @property
+    def l1_gain(self) -> float:
+        """The largest over the points of the product of the stages' sums of |taps| (-), on the grid (the
+        taps the C runs): the in-motion bound's G (:attr:`codegen.tables.ShaperSchedule.l1_gain`)."""
+        return max(float(np.prod([sum(abs(t.amplitude) for t in s.taps) for s in
+                                  (d.discrete_stages if d.structure == "cascade" else (d.discrete,))]))
+                   for d in self.designs)
+
+    def point_for(self, value: float) -> int:
+        """The grid point nearest ``value`` (``unit``): what a caller passes to the C's setter."""
+        return nearest_point(self.values, value)
+
+    def to_dict(self) -> dict:
+        return {"parameter": self.parameter, "unit": self.unit, "values": list(self.values),
+                "nominal": self.nominal, "initial_point": self.initial, "l1_gain": self.l1_gain,
+                "points": [{"value": v, "modes": [m.to_dict() for m in d.modes], "duration_s": d.duration_s,
+                            "taps": sum(len(s.taps) for s in d.discrete_stages) if d.structure == "cascade"
+                            else len(d.discrete.taps)}
+                           for v, d in zip(self.values, self.designs)]}
+
+
+def schedule_modes(design, values: Sequence[float] | np.ndarray) -> tuple[str, float, list[list[ShaperMode]]]:
+    """The closed-loop modes at each value of the design's scheduled parameter: ``(unit, nominal, modes)``.
+
+    Raises
+    ------
+    DesignError
+        ``shaper.schedule.values``: the modes cannot be tracked over the grid (their number changes).
+    """
+    from codegen.shaper.robustness import parameter_modes, payload_modes
+
+    sch = design.shaper.schedule
+    vals = np.asarray(values, dtype=float)
+    try:
+        if pendulum_loop(design):
+            wn, zeta, _ = payload_modes(design, vals)
+            unit, nominal = "kg", float(design.plant.parameters.mp)
+        else:
+            model = design.plant_model
+            par = model.parameter(sch.parameter)
+            wn, zeta, _ = parameter_modes(model, design.controller, design.signals.measured.name, (sch.parameter,),
+                                          vals[:, None])
+            unit, nominal = par.unit or "-", float(par.nominal)
+    except RuntimeError as exc:     # _track: the number of underdamped modes changes over the grid
+        raise DesignError.single("shaper.schedule.values", list(values),
+                                 f"values over which the closed loop keeps its underdamped modes ({exc})") from None
+    modes = [[ShaperMode(float(w), float(z), "computed") for w, z in zip(wr, zr)] for wr, zr in zip(wn, zeta)]
+    return unit, nominal, modes
+
+
+def scheduled_shaper(design) -> ScheduledShaper | None:
+    """The per-value shapers of a design with ``[shaper.schedule]``, or None without one.
+
+    Raises
+    ------
+    DesignError
+        The modes cannot be computed or tracked, a ``type`` list of the wrong length, or ``exact``
+        grid placement impossible at a value.
+    """
+    spec = design.shaper
+    if spec is None or spec.schedule is None:
+        return None
+    nominal_modes = design_modes(design, spec)          # the same checks as the fixed shaper's
+    types = spec.types_for(len(nominal_modes))
+    if types is None:
+        raise DesignError.single("shaper.type", list(spec.types),
+                                 f"one type, or a list of {len(nominal_modes)} types (one per computed mode)")
+    unit, nominal, per_point = schedule_modes(design, spec.schedule.values)
+    designs = tuple(design_from_modes(m, types, spec.options, control_period_s=design.sampling.control_period_s,
+                                      decimation=spec.decimation, grid_method=spec.grid_method,
+                                      structure=spec.structure, layout=spec.layout)
+                    for m in per_point)
+    return ScheduledShaper(spec.schedule.parameter, unit, tuple(spec.schedule.values), nominal, designs,
+                           nearest_point(spec.schedule.values, nominal))
+
+
+@dataclass(frozen=True)
+class ScheduleVibration:
+    """Residual vibration over the scheduled parameter's range: the scheduled shaper beside fixed ones.
+
+    At each swept value the closed-loop modes are computed (tracked as for the schedule) and each
+    shaper's worst residual vibration over them is taken (the product of its discrete stages' V at
+    each mode, as the C runs them): the scheduled shaper at the grid point nearest the value
+    (:meth:`ScheduledShaper.point_for`, what firmware given the value would select), and the fixed
+    shapers designed at the nominal modes: the design's own types and the robust ZVD and EI.
+
+    Attributes
+    ----------
+    parameter, unit : str
+    values : ndarray
+        Swept values (``unit``).
+    points : tuple of float
+        The schedule's grid (``unit``).
+    nominal : float
+    curves : dict of str to ndarray
+        Worst V (-) at each swept value, by shaper: ``"scheduled"``, ``"fixed <types>"``, ``"zvd"``, ``"ei"``.
+    durations_s : dict of str to float
+        Each shaper's duration (s): the scheduled one's longest point.
+    tolerance : float
+        The design's robustness tolerance (-), drawn on the plot.
+    """
+
+    parameter: str
+    unit: str
+    values: np.ndarray
+    points: tuple[float, ...]
+    nominal: float
+    curves: dict
+    durations_s: dict
+    tolerance: float
+
+    def worst(self, name: str) -> float:
+        return float(np.max(self.curves[name]))
+
+    def to_dict(self) -> dict:
+        return {"parameter": self.parameter, "unit": self.unit, "values": self.values.tolist(),
+                "points": list(self.points), "nominal": self.nominal, "tolerance": self.tolerance,
+                "curves": {k: {"vibration": v.tolist(), "worst_vibration": float(np.max(v)),
+                               "duration_s": self.durations_s[k]} for k, v in self.curves.items()}}
+
+    def plot(self, path) -> None:
+        """PNG: each shaper's worst residual vibration against the scheduled parameter."""
+        from codegen.shaper.plots import plot_schedule_vibration
+
+        plot_schedule_vibration(self, path)
+
+
+def _worst_v(stages, wn: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """Worst over the modes of the product over the stages of each stage's V: shape (values,)."""
+    v = np.prod(np.stack([s.residual_vibration(wn, zeta) for s in stages]), axis=0)
+    return np.max(v, axis=1)
+
+
+def schedule_vibration(design, scheduled: ScheduledShaper | None = None, *,
+                       samples: int = SWEEP_SAMPLES) -> ScheduleVibration:
+    """The residual-vibration comparison of :class:`ScheduleVibration` for a design with ``[shaper.schedule]``."""
+    from codegen.shaper.design import design_shaper
+
+    sched = scheduled or scheduled_shaper(design)
+    if sched is None:
+        raise ValueError("schedule_vibration: the design has no [shaper.schedule]")
+    spec = design.shaper
+    if design.plant is not None and pendulum_loop(design):
+        lo, hi = design.plant.payload.mass_range_kg
+    else:
+        par = design.plant_model.parameter(sched.parameter)
+        lo, hi = par.min, par.max
+    values = np.union1d(np.linspace(lo, hi, samples), np.asarray(sched.values, dtype=float))
+    _, _, per_value = schedule_modes(design, values)
+    wn = np.array([[m.wn for m in row] for row in per_value])
+    zeta = np.array([[m.zeta for m in row] for row in per_value])
+    nearest = [sched.point_for(v) for v in values]
+    scheduled_v = np.array([_worst_v(sched.designs[p].discrete_stages, wn[i:i + 1], zeta[i:i + 1])[0]
+                            for i, p in enumerate(nearest)])
+    own = design_shaper(design)
+    fixed_name = f"fixed {'+'.join(dict.fromkeys(own.types))}"
+    curves = {"scheduled": scheduled_v, fixed_name: _worst_v(own.discrete_stages, wn, zeta)}
+    durations = {"scheduled": max(d.duration_s for d in sched.designs), fixed_name: own.duration_s}
+    for t in ("zvd", "ei"):
+        if t in curves or own.types == (t,) * len(own.types):
+            continue
+        fixed = design_from_modes(own.modes, (t,) * len(own.modes), spec.options,
+                                  control_period_s=design.sampling.control_period_s, decimation=spec.decimation,
+                                  grid_method=spec.grid_method, structure=spec.structure)
+        curves[t] = _worst_v(fixed.discrete_stages, wn, zeta)
+        durations[t] = fixed.duration_s
+    return ScheduleVibration(sched.parameter, sched.unit, values, sched.values, sched.nominal, curves, durations,
+                             float(spec.robustness.vibration_tolerance))
