@@ -49,6 +49,7 @@ from codegen.shaper.grid import GRID_METHODS
 from codegen.shaper.modes import MODE_SOURCES, ShaperMode
 
 __all__ = ["ShaperSpec", "RobustnessSpec", "ScheduleSpec", "parse_shaper", "check_schedule", "MAX_SCHEDULE_POINTS",
+           "COMPACT_ONLY",
            "STRUCTURES", "LAYOUTS", "DEFAULT_CANDIDATES",
            "PERIOD_RELATIVE_TOLERANCE"]
 
@@ -61,6 +62,9 @@ samples, every input written at ``head`` and ``head + length`` so that every tap
 DEFAULT_CANDIDATES = ("zv", "mzv", "zvd", "ei", "zvdd", "2hump_ei", "3hump_ei")
 PERIOD_RELATIVE_TOLERANCE = 1e-9
 """period_s / control_period_s may differ from a whole number by this fraction of it (-)."""
+COMPACT_ONLY = ("'compact' with a [shaper.schedule] (the scheduled shaper's table-driven kernels run on the "
+                "compact delay lines)")
+"""What ``shaper.layout`` must be with a schedule (the file's check and the tables' own for a replaced Design)."""
 MAX_SCHEDULE_POINTS = 32
 """Grid points of a scheduled shaper at most (each is a table of taps in flash)."""
 MAX_EXPLICIT_MODES = 16
@@ -233,13 +237,12 @@ def check_schedule(spec: ShaperSpec, *, plant, plant_model, slider_loop: bool, r
     if sch is None:
         return
     if spec.mode_source != "computed":
-        report("shaper.schedule", sch.parameter,
-               f"no [shaper.schedule] with shaper.mode_source = '{spec.mode_source}' (a scheduled shaper is "
-               f"designed at the closed-loop modes computed at each value; set mode_source = 'computed')")
+        report("shaper.mode_source", spec.mode_source,
+               "'computed' with a [shaper.schedule] (a scheduled shaper is designed at the closed-loop modes "
+               "computed at each value)")
         return
     if spec.layout != "compact":
-        report("shaper.layout", spec.layout, "'compact' with a [shaper.schedule] (the scheduled shaper's "
-                                             "table-driven kernel runs on the compact delay lines)")
+        report("shaper.layout", spec.layout, COMPACT_ONLY)
         return
     if plant is not None and slider_loop:
         if sch.parameter != "mp":

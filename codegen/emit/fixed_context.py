@@ -200,12 +200,12 @@ def _shaper_context(design: Design, ft: FixedTables) -> dict | None:
            "amp_rows": rows, "shifts": shifts, "summary": summary, "taps": len(delays), "buffer_samples": buf,
            "span": sh.span_samples, "scheduled": bool(sh.points), "stage_table": "shaper_stages",
            "shift_table": "shaper_shifts"}
-    sched = ft.base.shaper.schedule if ft.base.shaper is not None else None
-    if sh.points and sched is not None:
-        ctx.update(schedule_context(sched, n_stages))
-        ctx["summary"] = (f"{sh.structure}, {n_stages} stage(s) scheduled on {sched.parameter} over "
-                          f"{len(sched.values)} points, {len(delays)} taps in all, a sample every {sh.decimation} "
-                          f"control period(s) ({period_ms:g} ms), {buf} samples of delay line")
+    # A scheduled shaper's step calls the runtime's kernel, not its inline copy (source.c.j2's shaper_call):
+    # its tables are not constants the compiler could fold, and the unroll pragma would only multiply the code.
+    base_shaper = ft.base.shaper
+    if sh.points and base_shaper is not None and base_shaper.schedule is not None:
+        ctx.update(schedule_context(base_shaper, n_stages, {"taps": len(delays), "buffer": buf,
+                                                           "period_ms": period_ms}))
     return ctx
 
 

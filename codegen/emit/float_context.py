@@ -192,11 +192,8 @@ def _shaper_context(design: Design, tables: ControllerTables, ctype: str) -> dic
            "summary": summary, "taps": len(delays), "buffer_samples": buf, "span": sh.span_samples,
            "scheduled": sched is not None, "stage_table": "shaper_stages"}
     if sched is not None:
-        ctx.update(schedule_context(sched, n_stages))
+        ctx.update(schedule_context(sh, n_stages, {"taps": len(delays), "buffer": buf, "period_ms": period_ms}))
         ctx["kernel"] = "cg_shaper_step_delta"
-        ctx["summary"] = (f"{sh.structure}, {n_stages} stage(s) scheduled on {sched.parameter} over "
-                          f"{len(sched.values)} points, {len(delays)} taps in all, a sample every {sh.decimation} "
-                          f"control period(s) ({period_ms:g} ms), {buf} samples of delay line")
     return ctx
 
 

@@ -97,9 +97,9 @@ def check_shaper_fits(design, shaper, control_period_s: float) -> None:
     ----------
     design : Design
         For the design-file values the message quotes.
-    shaper : ShaperTables or FixedShaperTables
-        ``decimation`` (control periods per shaper sample) and ``stages`` (each with
-        ``delays`` and ``length``, in shaper samples).
+    shaper : ShaperTables or FixedShaper
+        ``decimation`` (control periods per shaper sample), ``stages`` (each with
+        ``delays`` and ``length``, in shaper samples) and ``taps`` (every point's).
     control_period_s : float
         The control period (s).
 
@@ -116,7 +116,7 @@ def check_shaper_fits(design, shaper, control_period_s: float) -> None:
                          f"sampling.control_period_s = {control_period_s:g} s ({top * control_period_s:g} s): the "
                          f"generated C counts them in a uint16_t, this is {shaper.decimation}")
     buffer = shaper.memory_samples
-    taps = sum(len(st.delays) for st in shaper.stages)
+    taps = shaper.taps              # every grid point's, for a scheduled shaper
     longest = max((max(st.delays, default=0) for st in shaper.stages), default=0)
     if max(buffer, taps, longest) > top:
         raise BuildError(f"shaper.max_buffer_samples: got {design.shaper.max_buffer_samples}, expected at most {top}: "
@@ -149,17 +149,29 @@ def layout_context(shaper) -> dict:
             "note": " (mirrored layout: each sample stored twice, no index wrap)" if mirrored else ""}
 
 
-def schedule_context(schedule, n_stages: int) -> dict:
-    """A scheduled shaper's part of a shaper context, the same for the float and fixed targets: the
-    point count, the initial point, the grid as comment text, and the C expressions of the current
-    point's stage table and (fixed point) shifts. ``schedule`` is a :class:`codegen.tables.ShaperSchedule`."""
+def schedule_context(shaper, n_stages: int, summary: dict) -> dict:
+    """A scheduled shaper's part of a shaper context, the same for the float and fixed targets: the point
+    count, the initial point, the grid as comment text, the binary32 midpoints of ``shaper_point``, the C
+    expressions of the current point's stage table and (fixed point) shifts, and the summary line.
+    ``shaper`` is the :class:`codegen.tables.ShaperTables` with its ``schedule``; ``summary`` holds the
+    summary's figures (``taps``, ``buffer``, ``period_ms``)."""
     from codegen.emit.ctext import comment_text
+    from codegen.emit.literals import c_real
+    from codegen.shaper.schedule import point_thresholds
 
+    schedule = shaper.schedule
     unit = comment_text(schedule.unit)
     lines = [f"{i}: {schedule.parameter} = {v:g} {unit}" for i, v in enumerate(schedule.values)]
+    mids = [c_real(t, "float", "shaper.schedule.values") for t in point_thresholds(schedule.values)]
     return {"points": len(schedule.values), "initial_point": schedule.initial,
-            "parameter": comment_text(schedule.parameter), "point_lines": lines,
-            # the point is read once per shaper sample into a local (a monitor may change it meanwhile)
-            "point_local": "const uint32_t point = (uint32_t)s->shaper_point;",
+            "parameter": comment_text(schedule.parameter), "unit": unit, "point_lines": lines,
+            "thresholds": mids,
+            # read once per shaper sample into a local, through a volatile lvalue: a monitor context may
+            # store it meanwhile (one 16-bit store), and the stage and shift tables must be one point's
+            "point_local": "const uint32_t point = (uint32_t)*(const volatile uint16_t *)&s->shaper_point;",
             "stage_table": f"&shaper_stages[point * {n_stages}u]",
-            "shift_table": f"&shaper_shifts[point * {n_stages}u]"}
+            "shift_table": f"&shaper_shifts[point * {n_stages}u]",
+            "summary": (f"{shaper.structure}, {n_stages} stage(s) scheduled on {schedule.parameter} over "
+                        f"{len(schedule.values)} points, {summary['taps']} taps in all, a sample every "
+                        f"{shaper.decimation} control period(s) ({summary['period_ms']:g} ms), {summary['buffer']} "
+                        f"samples of delay line")}

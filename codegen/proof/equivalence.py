@@ -120,9 +120,12 @@ def point_changes(n_points: int, times_s) -> tuple[tuple[float, int], ...]:
 
 def scheduled_runs(design: Design, duration_s: float):
     """The runs of a scheduled shaper: its point changed while the shaper is at rest (the square wave's
-    holds, each change after the shaper settled: the shaped reference must not move), and while it moves
-    (the operator trace, a change every 1/12 of the run, mid-move included)."""
+    holds, each change halfway between the shaper settling and the next edge: the shaped reference must
+    not move), and while it moves (the operator trace, a change every 1/12 of the run, mid-move included).
+    A shaper whose span does not fit in a hold gets its "rest" changes at 0.9 of each hold, in motion."""
     from dataclasses import replace
+
+    from codegen.tables import controller_tables
 
     T = design.sampling.control_period_s
     A = design.simulation.amplitude
@@ -131,9 +134,11 @@ def scheduled_runs(design: Design, duration_s: float):
     half = design.simulation.square_period_s / 2.0
     square = make_scenario("square", period_s=T, duration_s=duration_s, amplitude_m=A,
                            square_period_s=design.simulation.square_period_s)
-    # Late in each hold: the square wave switches every half period, and the shaper has settled by then
-    # when its span is shorter than 0.9 of it (else the change is one in motion, still a valid run).
-    rest = [half * (k + 0.9) for k in range(int(duration_s / half)) if half * (k + 0.9) < duration_s]
+    shaper = controller_tables(design).shaper
+    assert shaper is not None
+    settle_s = (shaper.span_samples + 1) * shaper.decimation * T
+    late = 0.5 * (settle_s + half) if settle_s < half else 0.9 * half
+    rest = [half * k + late for k in range(int(duration_s / half) + 1) if half * k + late < duration_s]
     operator = make_scenario("operator", period_s=T, duration_s=duration_s, amplitude_m=A)
     moving = [duration_s * k / 12.0 for k in range(1, 12)]
     return [("square schedule-at-rest", replace(square, point_schedule=point_changes(n, rest)), True,

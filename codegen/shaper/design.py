@@ -127,6 +127,11 @@ class ShaperDesign:
         return buffer_samples(self.discrete, self.discrete_stages, structure or self.structure)
 
     @property
+    def c_stages(self) -> tuple[DiscreteShaper, ...]:
+        """The discrete stages the generated C runs: the cascade's, or the sparse form as one stage."""
+        return self.discrete_stages if self.structure == "cascade" else (self.discrete,)
+
+    @property
     def filter_form(self):
         """What the code generator and the simulator run: ``discrete`` (sparse) or ``discrete_stages`` (cascade)."""
         return self.discrete if self.structure == "sparse" else self.discrete_stages

@@ -22,7 +22,8 @@ from codegen.errors import DesignError
 from codegen.shaper.design import ShaperDesign, design_from_modes
 from codegen.shaper.modes import ShaperMode, design_modes, pendulum_loop
 
-__all__ = ["ScheduledShaper", "scheduled_shaper", "schedule_modes", "nearest_point", "ScheduleVibration",
+__all__ = ["ScheduledShaper", "scheduled_shaper", "schedule_modes", "nearest_point", "point_thresholds",
+           "point_for_value", "schedule_l1_gain", "ScheduleVibration",
            "schedule_vibration", "SWEEP_SAMPLES"]
 
 SWEEP_SAMPLES = 61
@@ -30,9 +31,42 @@ SWEEP_SAMPLES = 61
 
 
 def nearest_point(values: Sequence[float], value: float) -> int:
-    """Index of the grid value nearest ``value`` (the lower one on a tie)."""
+    """Index of the grid value nearest ``value`` (the lower one on a tie), in exact arithmetic."""
     v = np.asarray(values, dtype=float)
     return int(np.argmin(np.abs(v - float(value))))
+
+
+def schedule_l1_gain(points) -> float:
+    """The l1 gain G (-) of a scheduled cascade over any sequence of points: the product over its stages of
+    each stage's largest sum of |taps| over the points. ``points``: per point, per stage, the amplitudes.
+
+    Each stage's taps sum to 1, so whichever points its stages ran at (after a change, stage 2 at the new
+    point reads what stage 1 made at the old one), the shaped reference is a combination of the
+    reference's last ``span + 1`` samples with weights summing to 1 and l1 norm at most G: over a window
+    where the reference spans R = max - min, it stays within [min - (G - 1) R / 2, max + (G - 1) R / 2],
+    and a change of point moves it by at most G R against the same run without the change (rounding
+    aside). G = 1 for positive taps (every shipped type's)."""
+    n_stages = len(points[0])
+    return float(np.prod([max(sum(abs(float(a)) for a in pt[k]) for pt in points) for k in range(n_stages)]))
+
+
+def point_thresholds(values: Sequence[float]) -> tuple[float, ...]:
+    """The midpoints between neighbouring grid values, rounded to binary32 (the generated C's
+    ``<prefix>_shaper_point`` table): ``(values[i] + values[i + 1]) / 2`` (the parameter's unit)."""
+    v = [float(x) for x in values]
+    return tuple(float(np.float32((a + b) / 2.0)) for a, b in zip(v, v[1:]))
+
+
+def point_for_value(values: Sequence[float], value: float) -> int:
+    """The grid point for a measured ``value`` (the parameter's unit), the rule of the generated C's
+    ``<prefix>_shaper_point``: the value rounded to binary32 (the C takes a ``float``), then the number
+    of :func:`point_thresholds` it is above; a value beyond the grid gets its end point, and NaN gets
+    ``len(values)``, the point ``set_shaper_point`` refuses (the shaper keeps its point). It is
+    :func:`nearest_point` except within binary32 rounding of a midpoint."""
+    x = np.float32(value)
+    if np.isnan(x):
+        return len(values)
+    return sum(1 for t in point_thresholds(values) if x > np.float32(t))
 
 
 @dataclass(frozen=True)
@@ -64,22 +98,19 @@ class ScheduledShaper:
 
     @property
     def l1_gain(self) -> float:
-        """The largest over the points of the product of the stages' sums of |taps| (-), on the grid (the
-        taps the C runs): the in-motion bound's G (:attr:`codegen.tables.ShaperSchedule.l1_gain`)."""
-        return max(float(np.prod([sum(abs(t.amplitude) for t in s.taps) for s in
-                                  (d.discrete_stages if d.structure == "cascade" else (d.discrete,))]))
-                   for d in self.designs)
+        """The in-motion bound's G (-) of the taps on the grid (what the C runs): :func:`schedule_l1_gain`."""
+        return schedule_l1_gain([[[t.amplitude for t in s.taps] for s in d.c_stages] for d in self.designs])
 
     def point_for(self, value: float) -> int:
-        """The grid point nearest ``value`` (``unit``): what a caller passes to the C's setter."""
-        return nearest_point(self.values, value)
+        """The grid point for ``value`` (``unit``): the nearest one, by the generated C's own rule
+        (``<prefix>_shaper_point``, :func:`point_for_value`)."""
+        return point_for_value(self.values, value)
 
     def to_dict(self) -> dict:
         return {"parameter": self.parameter, "unit": self.unit, "values": list(self.values),
                 "nominal": self.nominal, "initial_point": self.initial, "l1_gain": self.l1_gain,
                 "points": [{"value": v, "modes": [m.to_dict() for m in d.modes], "duration_s": d.duration_s,
-                            "taps": sum(len(s.taps) for s in d.discrete_stages) if d.structure == "cascade"
-                            else len(d.discrete.taps)}
+                            "taps": sum(len(s.taps) for s in d.c_stages)}
                            for v, d in zip(self.values, self.designs)]}
 
 
@@ -89,27 +120,58 @@ def schedule_modes(design, values: Sequence[float] | np.ndarray) -> tuple[str, f
     Raises
     ------
     DesignError
-        ``shaper.schedule.values``: the modes cannot be tracked over the grid (their number changes).
+        ``shaper.schedule.values``: a value where G does not stabilize the linearized loop, or where
+        the number of underdamped modes differs from the nominal point's.
     """
     from codegen.shaper.robustness import parameter_modes, payload_modes
 
     sch = design.shaper.schedule
     vals = np.asarray(values, dtype=float)
-    try:
-        if pendulum_loop(design):
-            wn, zeta, _ = payload_modes(design, vals)
-            unit, nominal = "kg", float(design.plant.parameters.mp)
-        else:
-            model = design.plant_model
-            par = model.parameter(sch.parameter)
-            wn, zeta, _ = parameter_modes(model, design.controller, design.signals.measured.name, (sch.parameter,),
-                                          vals[:, None])
-            unit, nominal = par.unit or "-", float(par.nominal)
-    except RuntimeError as exc:     # _track: the number of underdamped modes changes over the grid
-        raise DesignError.single("shaper.schedule.values", list(values),
-                                 f"values over which the closed loop keeps its underdamped modes ({exc})") from None
+    field, given = "shaper.schedule.values", [float(v) for v in values]
+    counts = {}
+    for v in vals:      # every value: a stable loop, and as many underdamped modes as at the nominal point
+        poles, modes = _loop_at(design, float(v))
+        worst = max(poles, key=lambda p: p.real)
+        if worst.real >= 0.0:
+            raise DesignError.single(field, given, f"values at which G stabilizes the linearized loop (at "
+                                                   f"{sch.parameter} = {v:g} a closed-loop pole is at "
+                                                   f"{worst.real:.4g}{worst.imag:+.4g}j rad/s)")
+        counts[float(v)] = len(modes)
+    nominal_count = len(design_modes(design, design.shaper))
+    if any(c != nominal_count for c in counts.values()):
+        odd = next(v for v, c in counts.items() if c != nominal_count)
+        raise DesignError.single(field, given, f"values over which the closed loop keeps its {nominal_count} "
+                                               f"underdamped mode(s) (at {sch.parameter} = {odd:g} it has "
+                                               f"{counts[odd]})")
+    if pendulum_loop(design):
+        wn, zeta, _ = payload_modes(design, vals)
+        unit, nominal = "kg", float(design.plant.parameters.mp)
+    else:
+        model = design.plant_model
+        par = model.parameter(sch.parameter)
+        wn, zeta, _ = parameter_modes(model, design.controller, design.signals.measured.name, (sch.parameter,),
+                                      vals[:, None])
+        unit, nominal = par.unit or "-", float(par.nominal)
     modes = [[ShaperMode(float(w), float(z), "computed") for w, z in zip(wr, zr)] for wr, zr in zip(wn, zeta)]
     return unit, nominal, modes
+
+
+def _loop_at(design, value: float):
+    """(closed-loop poles, underdamped modes) of the linearized loop with the scheduled parameter at ``value``."""
+    from codegen.models import closed_loop_poles
+    from codegen.models.closed_loop import linear_closed_loop_poles
+    from codegen.models.linear import linear_model
+    from codegen.shaper.modes import computed_modes, kind_modes
+
+    name = design.shaper.schedule.parameter
+    if pendulum_loop(design):
+        scale = design.plant.payload.inertia_scales_with_mass if design.plant.payload else True
+        params = design.plant.parameters.with_payload(value, scale_inertia=scale)
+        poles = closed_loop_poles(linear_model(params, design.plant.variant), design.controller)
+        return poles, computed_modes(params, design.plant.variant, design.controller)
+    model, output = design.plant_model, design.signals.measured.name
+    poles = linear_closed_loop_poles(model.linearize({name: value}), design.controller, output)
+    return poles, kind_modes(model, design.controller, output, {name: value})
 
 
 def scheduled_shaper(design) -> ScheduledShaper | None:
@@ -214,11 +276,11 @@ def schedule_vibration(design, scheduled: ScheduledShaper | None = None, *,
     wn = np.array([[m.wn for m in row] for row in per_value])
     zeta = np.array([[m.zeta for m in row] for row in per_value])
     nearest = [sched.point_for(v) for v in values]
-    scheduled_v = np.array([_worst_v(sched.designs[p].discrete_stages, wn[i:i + 1], zeta[i:i + 1])[0]
+    scheduled_v = np.array([_worst_v(sched.designs[p].c_stages, wn[i:i + 1], zeta[i:i + 1])[0]
                             for i, p in enumerate(nearest)])
     own = design_shaper(design)
     fixed_name = f"fixed {'+'.join(dict.fromkeys(own.types))}"
-    curves = {"scheduled": scheduled_v, fixed_name: _worst_v(own.discrete_stages, wn, zeta)}
+    curves = {"scheduled": scheduled_v, fixed_name: _worst_v(own.c_stages, wn, zeta)}
     durations = {"scheduled": max(d.duration_s for d in sched.designs), fixed_name: own.duration_s}
     for t in ("zvd", "ei"):
         if t in curves or own.types == (t,) * len(own.types):
@@ -226,7 +288,7 @@ def schedule_vibration(design, scheduled: ScheduledShaper | None = None, *,
         fixed = design_from_modes(own.modes, (t,) * len(own.modes), spec.options,
                                   control_period_s=design.sampling.control_period_s, decimation=spec.decimation,
                                   grid_method=spec.grid_method, structure=spec.structure)
-        curves[t] = _worst_v(fixed.discrete_stages, wn, zeta)
+        curves[t] = _worst_v(fixed.c_stages, wn, zeta)
         durations[t] = fixed.duration_s
     return ScheduleVibration(sched.parameter, sched.unit, values, sched.values, sched.nominal, curves, durations,
                              float(spec.robustness.vibration_tolerance))

@@ -110,17 +110,12 @@ class ShaperSchedule:
 
     @property
     def l1_gain(self) -> float:
-        """The largest over the points of the product of the stages' sums of |taps| (-): 1 for shapers
-        with positive taps.
+        """The in-motion bound's G (-): :func:`codegen.shaper.schedule.schedule_l1_gain` of these taps (1 for
+        positive ones). At rest (R = 0) a change of point moves nothing at all, exactly, by the kernels'
+        construction."""
+        from codegen.shaper.schedule import schedule_l1_gain
 
-        Each stage's taps sum to 1, so whatever the points its stages ran at, the shaped reference is
-        a combination of the reference's last ``span_samples + 1`` samples with weights summing to 1
-        and of l1 norm at most this gain G. Hence, over a window where the reference spans R = max - min,
-        the shaped reference stays within [min - (G - 1) R / 2, max + (G - 1) R / 2], and a change of
-        point moves it by at most G R against the same run without the change (rounding aside: a few
-        units in the last place per stage). At rest R = 0: no move at all (exactly, by the kernels'
-        construction)."""
-        return max(float(np.prod([sum(abs(a) for a in st.amplitudes) for st in pt])) for pt in self.points)
+        return schedule_l1_gain([[st.amplitudes for st in pt] for pt in self.points])
 
 
 @dataclass(frozen=True)
@@ -336,13 +331,12 @@ def _shaper_tables(design: Design) -> ShaperTables | None:
     structure = design.shaper.structure
     if design.shaper.schedule is not None:
         return _scheduled_tables(design, structure, int(sd.discrete.decimation))
-    return ShaperTables(int(sd.discrete.decimation), structure, _stages_of(sd, structure), design.shaper.layout)
+    return ShaperTables(int(sd.discrete.decimation), structure, _stages_of(sd), design.shaper.layout)
 
 
-def _stages_of(sd, structure: str) -> tuple[ShaperStage, ...]:
-    sources = sd.discrete_stages if structure == "cascade" else (sd.discrete,)
+def _stages_of(sd) -> tuple[ShaperStage, ...]:
     return tuple(ShaperStage(tuple(int(t.delay_samples) for t in d.taps), tuple(float(t.amplitude) for t in d.taps))
-                 for d in sources)
+                 for d in sd.c_stages)
 
 
 def _scheduled_tables(design: Design, structure: str, decimation: int) -> ShaperTables:
@@ -351,14 +345,13 @@ def _scheduled_tables(design: Design, structure: str, decimation: int) -> Shaper
 
     assert design.shaper is not None        # only called for a design with a [shaper]
     if design.shaper.layout != "compact":     # a Design built with dataclasses.replace skips the file's check
-        raise DesignError.single("shaper.layout", design.shaper.layout,
-                                 "'compact' with a [shaper.schedule] (the scheduled shaper's table-driven kernel "
-                                 "runs on the compact delay lines)")
+        from codegen.design.shaper_section import COMPACT_ONLY
+
+        raise DesignError.single("shaper.layout", design.shaper.layout, COMPACT_ONLY)
     spec = design.shaper
-    assert spec is not None             # only called for a design with a [shaper]
     sched = scheduled_shaper(design)
     assert sched is not None            # the design has a [shaper.schedule]
-    raw = [_stages_of(d, structure) for d in sched.designs]
+    raw = [_stages_of(d) for d in sched.designs]
     lengths = [max(pt[k].length for pt in raw) for k in range(len(raw[0]))]
     points = tuple(tuple(ShaperStage(st.delays, st.amplitudes, lengths[k]) for k, st in enumerate(pt)) for pt in raw)
     need = sum(lengths)

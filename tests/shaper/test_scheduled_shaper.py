@@ -75,7 +75,8 @@ def test_a_schedule_needs_computed_modes_and_compact_lines():
     text = _text("gantry_crane")
     lines = _errors(text.replace('mode_source = "computed"', 'mode_source = "explicit"\n'
                                  'explicit_modes = [{ wn_rad_s = 4.4, zeta = 0.1 }]'))
-    assert len(lines) == 1 and lines[0].startswith("shaper.schedule: got 'L', expected no [shaper.schedule]")
+    assert len(lines) == 1 and lines[0].startswith("shaper.mode_source: got 'explicit', expected 'computed' with a "
+                                                   "[shaper.schedule]"), lines
     lines = _errors(text.replace('structure = "cascade"', 'structure = "cascade"\nlayout = "mirrored"'))
     assert len(lines) == 1 and lines[0].startswith("shaper.layout: got 'mirrored', expected 'compact'")
 
@@ -140,15 +141,6 @@ def test_each_point_is_the_shaper_designed_at_the_modes_there(name):
 
 
 # ------------------------------------------------------------------------------------------- bumpless
-def _controllers(design, target):
-    tables = controller_tables(design)
-    return reference_for(design, target, tables), tables
-
-
-def _rest_value(ref, tables, target, x):
-    return ref if not target.startswith("q") else x
-
-
 @pytest.mark.parametrize("target", TARGETS)
 @pytest.mark.parametrize("name", ["gantry_crane", "pendulum"])
 def test_a_change_of_point_at_rest_moves_nothing(name, target):
@@ -177,56 +169,65 @@ def test_a_change_of_point_at_rest_moves_nothing(name, target):
                 assert out == value and type(out) is type(value), (r, ref.shaper_point, out, value)
 
 
-def test_the_plain_tap_sum_would_jump_at_rest():
-    """Why the scheduled float shaper weighs differences: the plain tap sum of the crane's points at rest
-    differs from the value (and from point to point) in float32, so switching it would jump."""
-    d = scheduled_design("gantry_crane")
-    sch = controller_tables(d).shaper.schedule
-    f = np.float32
-    r = f(0.123456789)
-    outs = set()
-    for pt in sch.points:
-        acc = f(pt[0].amplitudes[0]) * r
-        for a in pt[0].amplitudes[1:]:
-            acc = acc + f(a) * r
-        outs.add(float(acc))
-    assert len(outs) > 1 or outs != {float(r)}
+def _cascade_model(points, seq, changes, initial: int, start):
+    """The scheduled cascade from its definition, in float64: at every shaper sample k (decimation 1), stage
+    s outputs ``sum_j a_j * u_s[k - d_j]`` with the taps (d_j, a_j) of the point in force at k and u_s the
+    stage's input history (``start`` before the first sample: the reset). The plain tap sum, not the
+    kernels' difference form, and one history per stage: the switch keeps every line."""
+    point = initial
+    hist = [[] for _ in points[0]]
+    out = []
+    for k, x in enumerate(seq):
+        point = changes.get(k, point)
+        for s_i, (delays, amps) in enumerate(points[point]):
+            h = hist[s_i]
+            h.append(x)
+            x = sum(a * (h[k - d] if k - d >= 0 else start) for d, a in zip(delays, amps))
+        out.append(x)
+    return np.array(out)
 
 
-@pytest.mark.parametrize("target", ["float64", "float32", "q31"])
-def test_a_change_of_point_in_motion_stays_within_the_stated_bound(target):
-    """In motion, at every sample after changes of point at random times, the shaped reference differs from
-    the same run without the changes by at most G * R (R the reference's range over the last span + 1
-    samples, G the schedule's l1 gain), and stays within [min - (G - 1) R / 2, max + (G - 1) R / 2]."""
-    d = scheduled_design("gantry_crane")
+@pytest.mark.parametrize("name, target", [("gantry_crane", "float64"), ("gantry_crane", "float32"),
+                                          ("gantry_crane", "q31"), ("flexible_joint", "float32"),
+                                          ("flexible_joint", "q15")])
+def test_a_change_of_point_in_motion_is_the_filter_it_claims_and_within_the_bound(name, target):
+    """In motion, with changes of point at random times on a random reference: the reference's shaped output
+    is the time-varying cascade of the points in force (:func:`_cascade_model`, to rounding), and against the
+    same run without the changes it moves by at most G * R (R the reference's range over the last span + 1
+    control samples, G the schedule's l1 gain) and stays within [min - (G - 1) R / 2, max + (G - 1) R / 2]."""
+    d = scheduled_design(name)
     tables = controller_tables(d)
     sch = tables.shaper.schedule
+    assert tables.shaper.decimation == 1
     G = sch.l1_gain
-    span = tables.shaper.span_samples
+    window = tables.shaper.span_samples * tables.shaper.decimation
     lo, hi = tables.reference_range
     rng = np.random.default_rng(3)
-    n = 6 * span
-    # a random walk of holds and ramps within the range
-    knots = np.cumsum(rng.integers(50, 900, size=40))
+    n = 6 * window
+    knots = np.cumsum(rng.integers(window // 30 + 5, window // 2 + 10, size=40))     # holds and ramps
     r = np.interp(np.arange(n), knots, rng.uniform(0.8 * lo, 0.8 * hi, size=40))
-    changes = {int(k): int(rng.integers(len(sch.values))) for k in rng.integers(span, n, size=25)}
+    changes = {int(k): int(rng.integers(len(sch.values))) for k in rng.integers(window // 4, n, size=25)}
     a, b = reference_for(d, target, tables), reference_for(d, target, tables)
-    fixed = target.startswith("q")
-    if fixed:
+    n_stages = len(tables.shaper.stages)
+    if target.startswith("q"):
         from codegen.fixed.interface import reference_code
 
-        lsb = 2.0 ** -a.tables.reference_fmt.frac_bits
+        scale = 2.0 ** -a.tables.reference_fmt.frac_bits
         seq = [reference_code(a.tables, float(v)) for v in r]
         for c in (a, b):
             c.reset_code(seq[0], 0)
-        tol = 4 * len(tables.shaper.stages) * lsb      # a rounding per stage, in both runs
+        points = [[(st.delays, [q / 2.0 ** st.shift for q in st.amps]) for st in pt] for pt in a.tables.shaper.points]
+        tol = 2 * n_stages * scale                      # a rounding per stage (and its propagation, l1 gain 1)
     else:
-        seq = [TYPES[target](float(v)) for v in r]
+        T = TYPES[target]
+        scale = 1.0
+        seq = [T(float(v)) for v in r]
         for c in (a, b):
             c.reset(float(r[0]), 0)
-        tol = 64 * float(np.finfo(np.float32 if target == "float32" else np.float64).eps) * max(abs(lo), abs(hi))
+        points = [[(st.delays, [float(T(x)) for x in st.amplitudes]) for st in pt] for pt in sch.points]
+        eps = float(np.finfo(np.float32 if target == "float32" else np.float64).eps)
+        tol = 8 * sum(len(st.delays) for st in tables.shaper.stages) * eps * max(abs(lo), abs(hi))
     ya, yb = [], []
-    scale = lsb if fixed else 1.0
     for k, v in enumerate(seq):
         if k in changes:
             assert a.set_shaper_point(changes[k])
@@ -234,14 +235,16 @@ def test_a_change_of_point_in_motion_stays_within_the_stated_bound(target):
         yb.append(float(b.shaper_step(v)) * scale)
     vals = np.array([float(v) * scale for v in seq])
     ya, yb = np.array(ya), np.array(yb)
+    model = _cascade_model(points, vals.tolist(), changes, sch.initial, vals[0])
+    assert np.max(np.abs(ya - model)) <= tol, (float(np.max(np.abs(ya - model))), tol)
     moved = 0.0
     for k in range(n):
-        w = vals[max(0, k - span):k + 1]
+        w = vals[max(0, k - window):k + 1]
         R = float(w.max() - w.min())
-        assert abs(ya[k] - yb[k]) <= G * R + tol, (k, ya[k], yb[k], R)
+        assert abs(ya[k] - yb[k]) <= G * R + 2 * tol, (k, ya[k], yb[k], R)
         assert w.min() - (G - 1) * R / 2 - tol <= ya[k] <= w.max() + (G - 1) * R / 2 + tol
         moved = max(moved, abs(ya[k] - yb[k]))
-    assert moved > 0.0          # the changes did change the output (the test sees a switch)
+    assert moved > 100 * tol        # the changes did change the output (the test sees a switch)
 
 
 def test_an_out_of_range_point_changes_nothing():
@@ -257,8 +260,10 @@ def test_an_out_of_range_point_changes_nothing():
 
 
 # --------------------------------------------------------------------------- the C, bit for bit, every design
-# The crane (shipped scheduled) on every target in the fast lane; the other designs on every target in the full run.
-CLOSED_LOOP = [pytest.param(n, t, marks=() if n == "gantry_crane" else pytest.mark.slow)
+# The crane (shipped scheduled, one stage) on every target and the flexible joint (two stages) on q15 in the fast
+# lane; the other designs on every target in the full run.
+CLOSED_LOOP = [pytest.param(n, t, marks=() if n == "gantry_crane" or (n, t) == ("flexible_joint", "q15")
+                             else pytest.mark.slow)
                for n in SCHEDULES for t in TARGETS]
 
 
@@ -273,12 +278,15 @@ def test_the_scheduled_c_equals_the_reference_in_closed_loop(name, target):
     from firmware_sim.harness import simulate
 
     d = scheduled_design(name)
-    try:
-        make_c = c_controller_factory(d, target)
-    except BuildError as e:
-        pytest.skip(f"{name} {target}: refused by the generator: {e}")
+    if (name, target) == ("pendulum_qft", "q15"):       # the one refusal, the fixed shaper's too (tests/shipped.py)
+        for design in (d, load_design(f"builtin:{name}")):
+            with pytest.raises(BuildError, match="prefilter"):
+                c_controller_factory(design, target)
+        return
+    make_c = c_controller_factory(d, target)
     runs = scheduled_runs(d, d.simulation.square_period_s)
-    assert [len(sc.point_schedule) for _, sc, _, _ in runs] == [2, 11]
+    n = len(d.shaper.schedule.values)
+    assert len(runs[0][1].point_schedule) >= 1 and {p for _, p in runs[1][1].point_schedule} == set(range(n))
     for run_name, sc, shaper, start in runs:
         ref = simulate(d, reference_for(d, target), sc, shaper=shaper, start_count=start)
         c = simulate(d, make_c(), sc, shaper=shaper, start_count=start)
@@ -302,8 +310,9 @@ def test_the_c_setter_and_the_point_in_the_state():
         c = c_controller_factory(d, target)()
         sch = controller_tables(d).shaper.schedule
         assert c.s.shaper_point == sch.initial
-        assert c.set_shaper_point(4) and c.s.shaper_point == 4
-        assert not c.set_shaper_point(5) and c.s.shaper_point == 4
+        n = len(sch.values)
+        assert c.set_shaper_point(n - 1) and c.s.shaper_point == n - 1
+        assert not c.set_shaper_point(n) and c.s.shaper_point == n - 1
         c.init()
         assert c.s.shaper_point == sch.initial
 
@@ -369,3 +378,99 @@ def test_the_design_json_and_the_api_give_the_schedule():
     with pytest.raises(DesignError) as e:
         codegen.scheduled_shaper(load_design("builtin:flexible_joint"))
     assert str(e.value).startswith("shaper.schedule: missing, expected a [shaper.schedule] table")
+
+
+def test_the_c_maps_a_measured_value_to_its_point():
+    """``<prefix>_shaper_point(float value)``: the nearest grid point by the rule of
+    :func:`codegen.shaper.schedule.point_for_value` (binary32 midpoints), on both sides of every midpoint
+    (one binary32 step apart), on the midpoints, beyond the grid, at the infinities and for NaN (the point
+    ``set_shaper_point`` refuses); float and fixed-point targets alike."""
+    import math
+
+    from codegen.proof.controllers import c_controller_factory
+    from codegen.shaper.schedule import nearest_point, point_for_value, point_thresholds
+
+    d = scheduled_design("gantry_crane")
+    values = d.shaper.schedule.values
+    probes = [-math.inf, -1.0, 0.0, 0.4, 0.45, 0.61, 0.8, 0.95, math.inf, math.nan]
+    for t in point_thresholds(values):
+        f = np.float32(t)
+        probes += [float(f), float(np.nextafter(f, np.float32(-1))), float(np.nextafter(f, np.float32(2)))]
+    probes += [float(v) for v in np.random.default_rng(1).uniform(0.3, 0.9, 200)]
+    for target in ("float32", "float64", "q15"):
+        c = c_controller_factory(d, target)()
+        fn = c.gen.fn("shaper_point")
+        for v in probes:
+            assert fn(v) == point_for_value(values, v), (target, v)
+    assert point_for_value(values, math.nan) == len(values)
+    for v in [p for p in probes if math.isfinite(p)]:
+        if all(abs(np.float32(v) - np.float32(t)) > 1e-6 for t in point_thresholds(values)):
+            assert point_for_value(values, v) == nearest_point(values, v), v
+
+
+@pytest.mark.parametrize("target", ["float32", "q15"])
+def test_points_with_different_tap_counts_index_their_own_taps(target):
+    """Tables whose points hold different numbers of taps (so each point's taps start at its own offset in
+    the flattened tables): the crane's schedule with point 1 a 3-tap ZV-like stage and point 3 a single tap
+    (no shaping), the others its own; the C and the reference agree bit for bit through the changes."""
+    from dataclasses import replace
+
+    from codegen.emit.render import generate, render_context
+    from codegen.proof.cmodule import CController, load_generated
+    from codegen.proof.equivalence import compare_runs, scheduled_runs
+    from codegen.proof.fixed_cmodule import FixedCController
+    from codegen.tables import ShaperStage
+    from firmware_sim.harness import simulate
+
+    d = scheduled_design("gantry_crane")
+    base = controller_tables(d)
+    sch = base.shaper.schedule
+    length = sch.points[0][0].length
+    pts = list(sch.points)
+    pts[1] = (ShaperStage((0, 600, 1200), (0.25, 0.5, 0.25), length),)
+    pts[3] = (ShaperStage((0,), (1.0,), length),)
+    tables = replace(base, shaper=replace(base.shaper, schedule=replace(sch, points=tuple(pts)),
+                                          stages=pts[sch.initial]))
+    assert len({len(pt[0].delays) for pt in tables.shaper.schedule.points}) == 3
+    gen = load_generated(generate(d, target, tables), render_context(d, target, tables), name_suffix="_taps")
+    make_c = ((lambda: FixedCController(gen, fixed_tables(d, target, tables))) if target.startswith("q")
+              else (lambda: CController(gen)))
+    for run_name, sc, shaper, start in scheduled_runs(d, d.simulation.square_period_s):
+        ref = simulate(d, reference_for(d, target, tables), sc, shaper=shaper, start_count=start)
+        c = simulate(d, make_c(), sc, shaper=shaper, start_count=start)
+        cmp = compare_runs(run_name, ref, c, target)
+        assert cmp.identical, cmp
+        assert {p for _, p in sc.point_schedule} >= ({1, 3} if "moving" in run_name else {1})
+
+
+def test_a_value_where_the_loop_is_unstable_or_loses_a_mode_is_one_line(monkeypatch):
+    """Every grid value is checked: a closed-loop pole in the right half-plane, or another number of
+    underdamped modes than at the nominal point, is one line naming shaper.schedule.values. (The shipped
+    plants stay stable over their ranges, and the file's own checks cover the box's corners: the loop at
+    the value is replaced here.)"""
+    from codegen.shaper import schedule
+    from codegen.shaper.modes import ShaperMode
+
+    d = scheduled_design("gantry_crane")
+    real = schedule._loop_at
+
+    def unstable(design, value):
+        poles, modes = real(design, value)
+        return ([complex(0.25, 3.0), *poles] if value == 0.7 else poles), modes
+
+    monkeypatch.setattr(schedule, "_loop_at", unstable)
+    with pytest.raises(DesignError) as e:
+        scheduled_shaper(d)
+    (line,) = e.value.lines()
+    assert line.startswith("shaper.schedule.values: got [0.4, 0.5, 0.6, 0.7, 0.8], expected values at which G "
+                           "stabilizes the linearized loop (at L = 0.7 a closed-loop pole is at 0.25+3j rad/s)"), line
+
+    def extra_mode(design, value):
+        poles, modes = real(design, value)
+        return poles, ([*modes, ShaperMode(40.0, 0.05, "computed")] if value == 0.4 else modes)
+
+    monkeypatch.setattr(schedule, "_loop_at", extra_mode)
+    with pytest.raises(DesignError) as e:
+        scheduled_shaper(d)
+    (line,) = e.value.lines()
+    assert "keeps its 1 underdamped mode(s) (at L = 0.4 it has 2)" in line, line

@@ -131,6 +131,24 @@ void gantry_crane_set_shaper_f32(gantry_crane_state_f32_t *s, bool enabled)
     s->shaper_enabled = enabled;
 }
 
+uint16_t gantry_crane_shaper_point_f32(float value)
+{
+    /* The binary32 midpoints between neighbouring grid values (m): a value above the
+     * i-th is nearer point i + 1. NaN compares false everywhere: the grid's point count, which
+     * set_shaper_point refuses. */
+    static const float mids[4] = { 0.45f, 0.55f, 0.65f, 0.75f };
+    uint16_t point = 5u;
+    if (value == value) {
+        point = 0u;
+        for (uint32_t i = 0u; i < 4u; ++i) {
+            if (value > mids[i]) {
+                point = (uint16_t)(i + 1u);
+            }
+        }
+    }
+    return point;
+}
+
 bool gantry_crane_set_shaper_point_f32(gantry_crane_state_f32_t *s, uint16_t point)
 {
     bool ok = false;
@@ -177,7 +195,7 @@ GANTRY_CRANE_F32_INLINE float shaper_sample(gantry_crane_state_f32_t *s, float x
     shaper_settle_update(s, x);
     /* the current grid point's stages, the runtime's delta kernel (a line at rest passes its value
      * exactly, whatever the point) */
-    const uint32_t point = (uint32_t)s->shaper_point;
+    const uint32_t point = (uint32_t)*(const volatile uint16_t *)&s->shaper_point;
     x = cg_shaper_step_delta_f32(&shaper_stages[point * 1u], 1u, shaper_delays, shaper_amps,
                            s->shaper_buf, s->shaper_head, x);
     return x;
@@ -227,7 +245,7 @@ float gantry_crane_sensor_update_f32(gantry_crane_state_f32_t *s, uint32_t encod
 float gantry_crane_shaper_step_f32(gantry_crane_state_f32_t *s, float reference_m)
 {
     /* The runtime's table-driven kernel: the same arithmetic as shaper_sample(), one copy in flash. */
-    const uint32_t point = (uint32_t)s->shaper_point;
+    const uint32_t point = (uint32_t)*(const volatile uint16_t *)&s->shaper_point;
     shaper_settle_update(s, reference_m);
     s->shaped = cg_shaper_step_delta_f32(&shaper_stages[point * 1u], 1u, shaper_delays, shaper_amps,
                                    s->shaper_buf, s->shaper_head, reference_m);

@@ -192,6 +192,24 @@ void gantry_crane_set_shaper_q15(gantry_crane_state_q15_t *s, bool enabled)
     s->shaper_enabled = enabled;
 }
 
+uint16_t gantry_crane_shaper_point_q15(float value)
+{
+    /* The binary32 midpoints between neighbouring grid values (m): a value above the
+     * i-th is nearer point i + 1. NaN compares false everywhere: the grid's point count, which
+     * set_shaper_point refuses. */
+    static const float mids[4] = { 0.45f, 0.55f, 0.65f, 0.75f };
+    uint16_t point = 5u;
+    if (value == value) {
+        point = 0u;
+        for (uint32_t i = 0u; i < 4u; ++i) {
+            if (value > mids[i]) {
+                point = (uint16_t)(i + 1u);
+            }
+        }
+    }
+    return point;
+}
+
 bool gantry_crane_set_shaper_point_q15(gantry_crane_state_q15_t *s, uint16_t point)
 {
     bool ok = false;
@@ -232,10 +250,10 @@ GANTRY_CRANE_Q15_INLINE int16_t sensor_block_inl(gantry_crane_state_q15_t *s, ui
 
 GANTRY_CRANE_Q15_INLINE int16_t shaper_block_inl(gantry_crane_state_q15_t *s, int16_t reference, uint32_t *status)
 {
-    const uint32_t point = (uint32_t)s->shaper_point;
+    const uint32_t point = (uint32_t)*(const volatile uint16_t *)&s->shaper_point;
     /* a sample every control period: shaper_tick stays 0 */
     shaper_settle_update(s, reference);
-    s->shaped = cg_shaper_step_q15_inl(&shaper_stages[point * 1u], 1u, shaper_delays, shaper_amps,
+    s->shaped = cg_shaper_step_q15(&shaper_stages[point * 1u], 1u, shaper_delays, shaper_amps,
                                    &shaper_shifts[point * 1u], s->shaper_buf, s->shaper_head, reference, status);
     return s->shaped;
 }
@@ -253,7 +271,7 @@ static int16_t sensor_block(gantry_crane_state_q15_t *s, uint32_t encoder_count,
 
 static int16_t shaper_block(gantry_crane_state_q15_t *s, int16_t reference, uint32_t *status)
 {
-    const uint32_t point = (uint32_t)s->shaper_point;
+    const uint32_t point = (uint32_t)*(const volatile uint16_t *)&s->shaper_point;
     /* a sample every control period: shaper_tick stays 0 */
     shaper_settle_update(s, reference);
     s->shaped = cg_shaper_step_q15(&shaper_stages[point * 1u], 1u, shaper_delays, shaper_amps,

@@ -151,6 +151,9 @@ void gantry_crane_reset_q31(gantry_crane_state_q31_t *s, int32_t reference, uint
 uint32_t gantry_crane_step_q31(gantry_crane_state_q31_t *s, int32_t reference, uint32_t encoder_count);
 /* Select the shaped (true) or raw (false) reference; the shaper keeps running either way. */
 void gantry_crane_set_shaper_q31(gantry_crane_state_q31_t *s, bool enabled);
+/* Scheduled shaper: the grid point nearest a measured L (m; beyond the grid its
+ * end point; NaN: GANTRY_CRANE_Q31_SHAPER_POINTS, refused by set_shaper_point). */
+uint16_t gantry_crane_shaper_point_q31(float value);
 /* Scheduled shaper: run the taps of grid point `point` (0 to GANTRY_CRANE_Q31_SHAPER_POINTS - 1, listed
  * above) from the next shaper sample on; the delay lines keep their samples. Returns false,
  * changing nothing, for a point outside the grid. */
