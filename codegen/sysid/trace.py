@@ -1,7 +1,10 @@
 """A recorded trace: a time column, the excitation (command or reference) and measured outputs.
 
 Read from CSV (a header row naming the columns; ``#`` lines are comments; a column's unit
-may follow its name in brackets, ``payload_accel [m/s^2]``). Validated before any fit: the
+may follow its name in brackets, ``payload_accel [m/s^2]``). The time column's unit is s unless
+its header says ``ms`` or ``us`` (then converted to s; any other unit is refused: the modes' wn
+are per second); the other columns' units are kept as labels (wn and zeta do not depend on
+them). Validated before any fit: the
 time strictly increasing and uniformly sampled (a DAQ's clock: within 1 % of the median
 step), every value finite, the excitation not constant, every output moving.
 """
@@ -18,6 +21,8 @@ from codegen.errors import DesignError, Problem
 
 __all__ = ["Trace", "read_trace", "trace_from_arrays", "MAX_TRACE_BYTES", "MIN_SAMPLES"]
 
+TIME_UNITS = {"": 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6}
+"""Units the time column's header may give (s per unit): none (s), s, ms, us or µs."""
 MAX_TRACE_BYTES = 64 * 1024 * 1024
 """Largest trace file read (bytes)."""
 MIN_SAMPLES = 64
@@ -171,6 +176,10 @@ def read_trace(path, *, time: str | None = None, input: str | None = None, outpu
         problems.append(Problem("outputs", given_outputs, "each output column once", argument=True))
     if problems:
         raise DesignError(problems)
+    t_unit = units.get(t_name, "")
+    if t_unit not in TIME_UNITS:
+        raise DesignError([Problem("time", f"{t_name} [{t_unit}]", "a time column in s, ms or us (its header's "
+                                   "unit in brackets; none: s)", argument=True)])
     y_names = given_outputs or [n for n in names if n not in (t_name, u_name)]
     if not y_names:
         raise DesignError([Problem("outputs", [], "at least one measured output column", argument=True)])
@@ -186,5 +195,7 @@ def read_trace(path, *, time: str | None = None, input: str | None = None, outpu
             except ValueError:
                 raise DesignError([Problem(f"trace.{n}", f"{row[c][:40]!r} in line {line_of[r + 1]}", "a number",
                                            argument=True)]) from None
-    return trace_from_arrays(values[:, 0], values[:, 1], values[:, 2:], input_name=u_name, output_names=y_names,
-                             units=units, sha256=hashlib.sha256(data).hexdigest(), lines=line_of[1:])
+    units = {**units, t_name: "s"}      # the times are converted to seconds below
+    return trace_from_arrays(values[:, 0] * TIME_UNITS[t_unit], values[:, 1], values[:, 2:], input_name=u_name,
+                             output_names=y_names, units=units, sha256=hashlib.sha256(data).hexdigest(),
+                             lines=line_of[1:])

@@ -240,3 +240,32 @@ def test_the_calibration_graph(tmp_path, pendulum, capsys, monkeypatch):
     assert capsys.readouterr().err.strip() == ("codegen identify: --plot: got 'graph.svg', expected a file name "
                                                "ending in .png")
     assert not (tmp_path / "graph.svg").exists()
+
+
+def test_the_time_column_unit_is_read_from_its_header(tmp_path, pendulum, capsys):
+    """A trace whose time column says [ms] identifies the same modes as the same trace in s (the times
+    are converted); a time column in another unit is one line, exit 2."""
+    import json
+
+    from codegen.cli import main
+
+    d, _ = pendulum
+    tr = record(d, "step", outputs=("accelerometer",), seed=0, daq_period_s=0.002)
+    out = {}
+    for unit, scale in (("s", 1.0), ("ms", 1e3), ("us", 1e6)):
+        path = tmp_path / f"trace_{unit}.csv"
+        rows = [f"time [{unit}],reference [m],accelerometer [m/s^2]"]
+        rows += [",".join(repr(float(v)) for v in (t * scale, u, *y)) for t, u, y in zip(tr.t, tr.u, tr.y)]
+        path.write_text("\n".join(rows) + "\n")
+        assert main(["identify", "--trace", str(path), "--json"]) == 0
+        out[unit] = [(m["wn_rad_s"], m["zeta"]) for m in json.loads(capsys.readouterr().out)["modes"]]
+    for unit in ("ms", "us"):
+        assert len(out[unit]) == len(out["s"]) >= 3
+        for (w0, z0), (w1, z1) in zip(out["s"], out[unit]):
+            assert abs(w1 / w0 - 1) < 1e-6 and abs(z1 - z0) < 1e-6 * max(z0, 1e-3), (unit, w0, w1, z0, z1)
+    path = tmp_path / "trace_m.csv"
+    path.write_text((tmp_path / "trace_s.csv").read_text().replace("time [s]", "time [m]", 1))
+    assert main(["identify", "--trace", str(path)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line == "codegen identify: --time: got 'time [m]', expected a time column in s, ms or us (its header's " \
+                   "unit in brackets; none: s)", line
