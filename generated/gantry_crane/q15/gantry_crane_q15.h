@@ -100,8 +100,7 @@
 #define GANTRY_CRANE_Q15_STATE_BYTES 3464u
 /* The shaper follows L: one table of taps per grid point; init selects point
  * 2. At rest (every delay-line sample equal) a change of point moves the shaped
- * reference by exactly nothing (every point's taps sum to
- * exactly one). */
+ * reference by exactly nothing (every point's taps sum to exactly one). */
 #define GANTRY_CRANE_Q15_SHAPER_POINTS 5u
 /* point 0: L = 0.4 m */
 /* point 1: L = 0.5 m */
