@@ -115,7 +115,9 @@ class SpecCheck:
         Tracking only: ``"upper"`` (beta) or ``"lower"`` (alpha).
     failing_ranges_rad_s : list of [float, float]
         Over the whole check grid (inside and outside the band), the frequency
-        ranges where some plant violates the spec (rad/s); empty when none.
+        ranges where some plant violates the spec (rad/s), and ``[w, w]`` at the refined worst
+        frequency when only the refinement finds it violated (between the grid's points or
+        plants); empty when none.
     extra : dict
         Spec-specific figures: implied margins (stability, output disturbance);
         the spread check of the template without F (tracking).
@@ -443,10 +445,13 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
                 extra["beyond_band"] = _beyond_band(problem, spec, G, F, samples, wide, refine)
         limit = float(np.asarray(limit).reshape(-1)[0])
         fail = np.any(margin < 0, axis=0)
+        ranges = _ranges(fail, w)
+        if mj < 0 and not any(a * (1 - 1e-9) <= wj <= b * (1 + 1e-9) for a, b in ranges):
+            ranges = sorted([*ranges, (float(wj), float(wj))])      # failing off the grid only
         specs[spec.kind] = SpecCheck(
             name=spec.kind, band_rad_s=checked, worst_db=float(value), limit_db=limit, margin_db=float(mj),
             frequency_rad_s=float(wj), plant_index=int(i), plant={n: float(x) for n, x in zip(names, point)},
-            meets=bool(mj >= 0 and not np.any(fail & band)), side=side, failing_ranges_rad_s=_ranges(fail, w),
+            meets=bool(mj >= 0 and not np.any(fail & band)), side=side, failing_ranges_rad_s=ranges,
             extra=extra, grid_margin_db=float(np.min(np.where(band[None, :], margin, np.inf))))
     return CheckReport(problem=problem, G=G, F=F, frequencies=w, samples=samples, specs=specs, responses_db=responses,
                        stability=robust_stability(problem, G, samples, refine=refine), margins=margins)

@@ -21,7 +21,8 @@ is infinite or undefined is ``null``):
 ``checks``
     spec name -> ``band_rad_s``, ``worst_db``, ``limit_db``, ``margin_db``,
     ``frequency_rad_s``, ``plant`` (parameter values), ``meets``,
-    ``failing_ranges_rad_s`` (over the whole check grid, also outside the band),
+    ``failing_ranges_rad_s`` (over the whole check grid, also outside the band; ``[w, w]`` at the
+    refined worst frequency when only the refinement finds the violation),
     ``side`` (tracking: ``upper``/``lower``), ``spread`` (tracking: the
     template spread without F against |beta|/|alpha|), ``implied_margins``
     (stability and output disturbance: GM dB and PM deg they guarantee).
@@ -235,7 +236,8 @@ def qft_text(section: dict, source: str | None = None) -> list[str]:
              f"  F num {section['prefilter']['num']} den {section['prefilter']['den']}"]
     for name, c in section["checks"].items():
         band = c["band_rad_s"]
-        fails = ", ".join(f"{a:.4g}-{b:.4g}" for a, b in c["failing_ranges_rad_s"])
+        fails = ", ".join(f"{a:.4g}-{b:.4g}" if b > a else f"{a:.4g}"
+                          for a, b in c["failing_ranges_rad_s"])
         extra = f"; fails over {fails} rad/s (whole check grid)" if fails else ""
         lines.append(f"  {name:18s} worst {c['worst_db']:8.3f} dB vs {c['limit_db']:8.3f} dB at "
                      f"{c['frequency_rad_s']:.4g} rad/s, margin {c['margin_db']:+.3f} dB "

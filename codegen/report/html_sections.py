@@ -93,7 +93,8 @@ def qft_html(m: dict) -> str:
     for name, worst in sorted(q.get("worst_case_db", {}).items()):
         chk = q.get("checks", {}).get(name, {})
         band = chk.get("band_rad_s")
-        fails = "; ".join(f"{a:.3g} to {b:.3g}" for a, b in chk.get("failing_ranges_rad_s", [])) or "none"
+        fails = "; ".join(f"{a:.3g} to {b:.3g}" if b > a else f"{a:.3g}"
+                          for a, b in chk.get("failing_ranges_rad_s", [])) or "none"
         rows.append([name, f"{band[0]:g} to {band[1]:g}" if band else "", fmt(worst, 4), fmt(chk.get("limit_db"), 4),
                      fmt(chk.get("margin_db"), 3), fmt(chk.get("frequency_rad_s"), 4),
                      ", ".join(f"{k} = {v:.4g}" for k, v in (chk.get("plant") or {}).items()), fails,

@@ -93,8 +93,10 @@ def test_an_off_grid_violation_is_found_by_the_refinement():
     p2 = dataclasses.replace(problem, specs=tuple(tighter if s.kind == "control_effort" else s for s in problem.specs))
     grid_only = check_design(p2, G, F, refine=False).specs["control_effort"]
     refined = check_design(p2, G, F).specs["control_effort"]
-    assert grid_only.meets and grid_only.margin_db > 0
+    assert grid_only.meets and grid_only.margin_db > 0 and grid_only.failing_ranges_rad_s == []
     assert not refined.meets and refined.margin_db < 0
+    # the report's "fails over" names where: the refined worst frequency, as a one-point range
+    assert refined.failing_ranges_rad_s == [(refined.frequency_rad_s, refined.frequency_rad_s)]
     # the refined worst point lies inside the box, and off the check's grid of plants and frequencies
     box = {p.name: (p.min, p.max) for p in p2.plant.parameters}
     assert all(box[n][0] <= refined.plant[n] <= box[n][1] for n in p2.plant.names)
