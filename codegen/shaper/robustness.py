@@ -36,7 +36,7 @@ from codegen.shaper.family import ShaperOptions, shaper
 from codegen.shaper.modes import ShaperMode, computed_modes, kind_modes, pendulum_loop
 
 __all__ = ["CandidateResult", "Recommendation", "RobustnessTable", "payload_modes", "payload_robustness",
-           "robustness_table", "parameter_modes", "parameter_points", "parameter_robustness_table",
+           "track_modes", "robustness_table", "parameter_modes", "parameter_points", "parameter_robustness_table",
            "MAX_SWEEP_POINTS"]
 
 MAX_SWEEP_POINTS = 400
@@ -219,7 +219,7 @@ class RobustnessTable:
 
 
 # ----------------------------------------------------------------- modes
-def _track(reference: Sequence[Mode], modes: Sequence[Mode]) -> list[Mode]:
+def track_modes(reference: Sequence[Mode], modes: Sequence[Mode]) -> list[Mode]:
     """Match ``modes`` to ``reference`` one to one (nearest in log wn and zeta)."""
     if len(modes) < len(reference):
         raise RuntimeError(f"{len(reference)} underdamped closed-loop modes at the nominal payload, "
@@ -245,8 +245,9 @@ def payload_modes(design, masses_kg) -> tuple[np.ndarray, np.ndarray, list[Shape
     rows: list[list[Mode] | None] = [None] * len(masses)
     order = np.argsort(np.abs(masses - plant.parameters.mp), kind="stable")
     start = int(order[0])
-    rows[start] = _track(nominal, computed_modes(plant.parameters.with_payload(masses[start], scale_inertia=scale),
-                                                 plant.variant, design.controller))
+    rows[start] = track_modes(nominal, computed_modes(plant.parameters.with_payload(masses[start],
+                                                                                    scale_inertia=scale),
+                                                      plant.variant, design.controller))
     for direction in (1, -1):
         prev = rows[start]
         i = start + direction
@@ -254,7 +255,7 @@ def payload_modes(design, masses_kg) -> tuple[np.ndarray, np.ndarray, list[Shape
             modes = computed_modes(plant.parameters.with_payload(masses[i], scale_inertia=scale), plant.variant,
                                    design.controller)
             assert prev is not None         # rows[start] is set above, and each step sets the next
-            rows[i] = prev = _track(prev, modes)
+            rows[i] = prev = track_modes(prev, modes)
             i += direction
     tracked = [r for r in rows if r is not None]    # every mass: the two walks cover both sides of start
     wn = np.array([[m.wn for m in r] for r in tracked])
@@ -298,9 +299,9 @@ def parameter_modes(plant_model, controller, output: str, names: Sequence[str],
             j = done[int(np.argmin(np.linalg.norm(norm[done] - norm[i], axis=1)))]
             prev = rows[j]
             assert prev is not None
-            rows[i] = _track(prev, modes)
+            rows[i] = track_modes(prev, modes)
         else:
-            rows[i] = _track(nominal, modes)
+            rows[i] = track_modes(nominal, modes)
         done.append(int(i))
     tracked = [r for r in rows if r is not None]
     wn = np.array([[m.wn for m in r] for r in tracked])

@@ -114,8 +114,23 @@ class ScheduledShaper:
                            for v, d in zip(self.values, self.designs)]}
 
 
-def schedule_modes(design, values: Sequence[float] | np.ndarray) -> tuple[str, float, list[list[ShaperMode]]]:
+def _parameter(design) -> tuple[str, float, float, float]:
+    """The scheduled parameter's ``(unit, nominal, min, max)``: the pendulum's payload mass (kg, over
+    ``plant.payload.mass_range_kg``) for its own loop, else the plant kind's parameter."""
+    if pendulum_loop(design):
+        lo, hi = design.plant.payload.mass_range_kg
+        return "kg", float(design.plant.parameters.mp), float(lo), float(hi)
+    par = design.plant_model.parameter(design.shaper.schedule.parameter)
+    return par.unit or "-", float(par.nominal), float(par.min), float(par.max)
+
+
+def schedule_modes(design, values: Sequence[float] | np.ndarray,
+                   nominal_modes: Sequence[ShaperMode] | None = None) -> tuple[str, float, list[list[ShaperMode]]]:
     """The closed-loop modes at each value of the design's scheduled parameter: ``(unit, nominal, modes)``.
+
+    Each value's modes are matched one to one to those of the nearest value already matched, from the
+    nominal point outwards (the robustness study's continuation, :func:`codegen.shaper.robustness.track_modes`),
+    so that column k is one physical mode. ``nominal_modes``: the design's (computed when not given).
 
     Raises
     ------
@@ -123,36 +138,31 @@ def schedule_modes(design, values: Sequence[float] | np.ndarray) -> tuple[str, f
         ``shaper.schedule.values``: a value where G does not stabilize the linearized loop, or where
         the number of underdamped modes differs from the nominal point's.
     """
-    from codegen.shaper.robustness import parameter_modes, payload_modes
+    from codegen.shaper.robustness import track_modes
 
     sch = design.shaper.schedule
-    vals = np.asarray(values, dtype=float)
-    field, given = "shaper.schedule.values", [float(v) for v in values]
-    counts = {}
+    unit, nominal, _, _ = _parameter(design)
+    reference = list(nominal_modes) if nominal_modes is not None else design_modes(design, design.shaper)
+    vals = [float(v) for v in values]
+    field = "shaper.schedule.values"
+    found = []
     for v in vals:      # every value: a stable loop, and as many underdamped modes as at the nominal point
-        poles, modes = _loop_at(design, float(v))
+        poles, modes = _loop_at(design, v)
         worst = max(poles, key=lambda p: p.real)
         if worst.real >= 0.0:
-            raise DesignError.single(field, given, f"values at which G stabilizes the linearized loop (at "
-                                                   f"{sch.parameter} = {v:g} a closed-loop pole is at "
-                                                   f"{worst.real:.4g}{worst.imag:+.4g}j rad/s)")
-        counts[float(v)] = len(modes)
-    nominal_count = len(design_modes(design, design.shaper))
-    if any(c != nominal_count for c in counts.values()):
-        odd = next(v for v, c in counts.items() if c != nominal_count)
-        raise DesignError.single(field, given, f"values over which the closed loop keeps its {nominal_count} "
-                                               f"underdamped mode(s) (at {sch.parameter} = {odd:g} it has "
-                                               f"{counts[odd]})")
-    if pendulum_loop(design):
-        wn, zeta, _ = payload_modes(design, vals)
-        unit, nominal = "kg", float(design.plant.parameters.mp)
-    else:
-        model = design.plant_model
-        par = model.parameter(sch.parameter)
-        wn, zeta, _ = parameter_modes(model, design.controller, design.signals.measured.name, (sch.parameter,),
-                                      vals[:, None])
-        unit, nominal = par.unit or "-", float(par.nominal)
-    modes = [[ShaperMode(float(w), float(z), "computed") for w, z in zip(wr, zr)] for wr, zr in zip(wn, zeta)]
+            raise DesignError.single(field, vals, f"values at which G stabilizes the linearized loop (at "
+                                                  f"{sch.parameter} = {v:g} a closed-loop pole is at "
+                                                  f"{worst.real:.4g}{worst.imag:+.4g}j rad/s)")
+        if len(modes) != len(reference):
+            raise DesignError.single(field, vals, f"values over which the closed loop keeps its {len(reference)} "
+                                                  f"underdamped mode(s) (at {sch.parameter} = {v:g} it has "
+                                                  f"{len(modes)})")
+        found.append(modes)
+    tracked: dict[int, list] = {}
+    for i in sorted(range(len(vals)), key=lambda i: abs(vals[i] - nominal)):
+        near = min(tracked, key=lambda j: abs(vals[j] - vals[i]), default=None)
+        tracked[i] = track_modes(reference if near is None else tracked[near], found[i])
+    modes = [[ShaperMode(float(m.wn), float(m.zeta), "computed") for m in tracked[i]] for i in range(len(vals))]
     return unit, nominal, modes
 
 
@@ -191,7 +201,7 @@ def scheduled_shaper(design) -> ScheduledShaper | None:
     if types is None:
         raise DesignError.single("shaper.type", list(spec.types),
                                  f"one type, or a list of {len(nominal_modes)} types (one per computed mode)")
-    unit, nominal, per_point = schedule_modes(design, spec.schedule.values)
+    unit, nominal, per_point = schedule_modes(design, spec.schedule.values, nominal_modes)
     designs = tuple(design_from_modes(m, types, spec.options, control_period_s=design.sampling.control_period_s,
                                       decimation=spec.decimation, grid_method=spec.grid_method,
                                       structure=spec.structure, layout=spec.layout)
@@ -266,19 +276,15 @@ def schedule_vibration(design, scheduled: ScheduledShaper | None = None, *,
     if sched is None:
         raise ValueError("schedule_vibration: the design has no [shaper.schedule]")
     spec = design.shaper
-    if design.plant is not None and pendulum_loop(design):
-        lo, hi = design.plant.payload.mass_range_kg
-    else:
-        par = design.plant_model.parameter(sched.parameter)
-        lo, hi = par.min, par.max
+    _, _, lo, hi = _parameter(design)
     values = np.union1d(np.linspace(lo, hi, samples), np.asarray(sched.values, dtype=float))
-    _, _, per_value = schedule_modes(design, values)
+    own = design_shaper(design)
+    _, _, per_value = schedule_modes(design, values, own.modes)
     wn = np.array([[m.wn for m in row] for row in per_value])
     zeta = np.array([[m.zeta for m in row] for row in per_value])
     nearest = [sched.point_for(v) for v in values]
     scheduled_v = np.array([_worst_v(sched.designs[p].c_stages, wn[i:i + 1], zeta[i:i + 1])[0]
                             for i, p in enumerate(nearest)])
-    own = design_shaper(design)
     fixed_name = f"fixed {'+'.join(dict.fromkeys(own.types))}"
     curves = {"scheduled": scheduled_v, fixed_name: _worst_v(own.c_stages, wn, zeta)}
     durations = {"scheduled": max(d.duration_s for d in sched.designs), fixed_name: own.duration_s}

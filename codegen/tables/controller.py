@@ -327,10 +327,10 @@ def _shaper_tables(design: Design) -> ShaperTables | None:
         return None
     from codegen.shaper import design_shaper
 
-    sd = design_shaper(design)
     structure = design.shaper.structure
-    if design.shaper.schedule is not None:
-        return _scheduled_tables(design, structure, int(sd.discrete.decimation))
+    if design.shaper.schedule is not None:      # its points' shapers, not the nominal one
+        return _scheduled_tables(design, structure, design.shaper.decimation)
+    sd = design_shaper(design)
     return ShaperTables(int(sd.discrete.decimation), structure, _stages_of(sd), design.shaper.layout)
 
 
