@@ -27,7 +27,7 @@ from codegen.qft.delay import rhp_counts, rightmost_roots
 from codegen.qft.margins import LoopMargins, implied_margins, loop_margins
 from codegen.qft.problem import QftProblem, Spec, db
 from codegen.qft.refine import START_POINTS, refine_margin, refine_stability
-from codegen.qft.specs import closed_loop_response
+from codegen.qft.specs import closed_loop_response, closed_loop_responses
 
 __all__ = ["SpecCheck", "RobustStability", "CheckReport", "check_design", "dense_frequencies", "loop_band",
            "LOOP_BAND_DECADES"]
@@ -240,11 +240,53 @@ class CheckReport:
         return plot_check(self, fig=fig)
 
 
-def _worst(margin: np.ndarray, mask: np.ndarray):
-    """(plant, freq) index of the smallest margin where mask (over frequencies) holds."""
-    m = np.where(mask[None, :], margin, np.inf)
-    flat = int(np.argmin(m))
-    return np.unravel_index(flat, m.shape)
+@dataclass(frozen=True)
+class _GridMargin:
+    """A margin over the check grid (plants x frequencies, dB), reduced as the verdict needs it.
+
+    ``row_min[i]`` is plant i's smallest margin in the band (NaN when one is NaN, inf when the band is
+    empty) and ``row_at[i]`` the first frequency index where it is; ``fails[j]``: some plant's margin at
+    frequency j, in the band or not, is below 0. The grid's worst point is the first smallest in
+    row-major order, as ``argmin`` over the whole matrix gives it."""
+
+    row_min: np.ndarray
+    row_at: np.ndarray
+    fails: np.ndarray
+
+    def worst(self) -> tuple[int, int]:
+        i = int(np.argmin(self.row_min))
+        return i, int(self.row_at[i])
+
+    def grid_min(self) -> float:
+        return float(np.min(self.row_min))
+
+
+def _grid_margins(v: np.ndarray, band: np.ndarray, upper: np.ndarray,
+                  lower: np.ndarray | None = None) -> list[_GridMargin]:
+    """:class:`_GridMargin` of the margin of the responses ``v`` (plants x frequencies, dB) below
+    ``upper`` (dB per frequency), upper - v; with ``lower``, of upper - v, of v - lower and of the smaller
+    of the two. Block by block of plants: the margin matrices are never held whole."""
+    n, k = v.shape
+    count = 1 if lower is None else 3
+    row_min = [np.empty(n) for _ in range(count)]
+    row_at = [np.empty(n, dtype=np.intp) for _ in range(count)]
+    fails = [np.zeros(k, dtype=bool) for _ in range(count)]
+    step = max(1, CHUNK_VALUES // max(1, k))
+    for start in range(0, n, step):
+        part = slice(start, min(n, start + step))
+        up = upper[None, :] - v[part]
+        if lower is None:
+            margins: tuple[np.ndarray, ...] = (up,)
+        else:
+            low = v[part] - lower[None, :]
+            margins = (up, low, np.minimum(up, low))
+        for c, m in enumerate(margins):
+            inside = np.where(band[None, :], m, np.inf)
+            at = np.argmin(inside, axis=1)
+            row_at[c][part] = at
+            row_min[c][part] = inside[np.arange(len(at)), at]
+            fails[c] |= np.any(m < 0, axis=0)
+    return [_GridMargin(row_min[c], row_at[c], fails[c]) for c in range(count)]
 
 
 def _ranges(fail: np.ndarray, w: np.ndarray) -> list:
@@ -424,15 +466,15 @@ def robust_stability(problem: QftProblem, G: TF, samples: np.ndarray, *, refine:
                            n_plants=len(samples), n_unstable=int(unstable.sum()), grid_max_real_part=float(maxre[i]))
 
 
-def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None, margin: np.ndarray,
-                   band: np.ndarray, samples: np.ndarray, w: np.ndarray, checked: tuple[float, float],
+def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | None, margin: _GridMargin,
+                   samples: np.ndarray, w: np.ndarray, checked: tuple[float, float],
                    refine: bool) -> tuple[np.ndarray, float, float]:
-    """(parameter row, w rad/s, margin dB) of the worst point of ``margin`` (plants x ``w``) where ``band``
-    holds: the grid's, then, with ``refine``, refined over the parameter box and ``checked`` from the grid's
+    """(parameter row, w rad/s, margin dB) of the worst point of ``margin`` (over plants x ``w``, in its
+    band): the grid's, then, with ``refine``, refined over the parameter box and ``checked`` from the grid's
     worst points (never better than the grid's)."""
-    i, j = _worst(margin, band)
-    best = (samples[i], float(w[j]), float(margin[i, j]))
-    starts = _starts(margin, band, samples, w) if refine else []
+    i, j = margin.worst()
+    best = (samples[i], float(w[j]), float(margin.row_min[i]))
+    starts = _starts(margin, samples, w) if refine else []
     if starts:
         found = refine_margin(_margin_fn(problem, spec, G, F, side), problem.plant.parameters, starts, checked)
         if found[2] < best[2]:
@@ -440,12 +482,44 @@ def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | No
     return best
 
 
-def _starts(margin: np.ndarray, band: np.ndarray, samples: np.ndarray, w: np.ndarray) -> list:
+def _starts(margin: _GridMargin, samples: np.ndarray, w: np.ndarray) -> list:
     """The worst grid point of each of the START_POINTS plants whose worst margin in the band is smallest."""
-    m = np.where(band[None, :], margin, np.inf)
-    per_plant = np.min(m, axis=1)
-    order = np.argsort(per_plant, kind="stable")[:START_POINTS]
-    return [(samples[k], float(w[int(np.argmin(m[k]))])) for k in order if math.isfinite(per_plant[k])]
+    order = np.argsort(margin.row_min, kind="stable")[:START_POINTS]
+    return [(samples[k], float(w[int(margin.row_at[k])])) for k in order if math.isfinite(margin.row_min[k])]
+
+
+CHUNK_VALUES = 1 << 16
+"""Plant-frequency values per block of the dense check: the complex responses of a block stay in cache
+(the whole check grid's at once, 15,625 plants by 1,176 frequencies, are 294 MB per array)."""
+
+
+def _responses_db(problem: QftProblem, samples: np.ndarray, w: np.ndarray, Gw: np.ndarray, Hw: np.ndarray,
+                  Fw: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Per spec kind, the closed loop's |response| in dB (plants x ``w``); and the tracking spread
+    max |T| - min |T| over the plants (dB, without F) at each frequency (-inf without a tracking spec).
+
+    Block by block of plants: each value is the one the whole grid at once gives (elementwise
+    arithmetic, the maxima and minima exact)."""
+    kinds = [spec.kind for spec in problem.specs]
+    requests: list[tuple[str, np.ndarray | None]] = [(kind, Fw) for kind in kinds]
+    tracking = "tracking" in kinds
+    if tracking:
+        requests.append(("tracking", None))
+    n, k = len(samples), len(w)
+    out = {kind: np.empty((n, k)) for kind in kinds}
+    top = np.full(k, -np.inf)
+    bottom = np.full(k, np.inf)
+    rows = max(1, CHUNK_VALUES // max(1, k))
+    for start in range(0, n, rows):
+        part = slice(start, start + rows)
+        P = problem.plant.freqresp(samples[part], w)
+        values = [db(r) for r in closed_loop_responses(requests, P, Gw, Hw)]
+        for kind, v in zip(kinds, values):
+            out[kind][part] = v
+        if tracking:
+            top = np.maximum(top, np.max(values[-1], axis=0))
+            bottom = np.minimum(bottom, np.min(values[-1], axis=0))
+    return out, top - bottom
 
 
 def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies=None,
@@ -487,29 +561,24 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             w = np.unique(np.concatenate([w, _log_grid(*wide, problem.check.points_per_decade)]))
     samples = problem.check_grid() if samples is None else np.atleast_2d(samples)
     names = problem.plant.names
-    P = problem.plant.freqresp(samples, w)
     Gw, Hw, Fw = G.freqresp(w), problem.sensor.freqresp(w), F.freqresp(w)
-    specs, responses = {}, {}
+    responses, spread = _responses_db(problem, samples, w, Gw, Hw, Fw)
+    specs = {}
     for spec in problem.specs:
-        v = db(closed_loop_response(spec.kind, P, Gw, Hw, Fw))
-        responses[spec.kind] = v
+        v = responses[spec.kind]
         checked = _check_band(spec, wide)
         band = (w >= checked[0] * (1 - 1e-9)) & (w <= checked[1] * (1 + 1e-9))
         extra: dict = {}
         if spec.kind == "tracking":
             lower, upper = spec.tracking_bounds()
-            up = db(upper.freqresp(w))[None, :] - v
-            low = v - db(lower.freqresp(w))[None, :]
-            margin = np.minimum(up, low)
-            i, _ = _worst(margin, band)
+            up_m, low_m, margin = _grid_margins(v, band, db(upper.freqresp(w)), db(lower.freqresp(w)))
+            i, _ = margin.worst()
             # each side's worst, refined from its own grid points; the lower of the two (upper on a tie)
             side, (point, wj, mj) = min(
-                ((sd, _refined_worst(problem, spec, G, F, sd, sm, band, samples, w, checked, refine))
-                 for sd, sm in (("upper", up), ("lower", low))), key=lambda item: item[1][2])
+                ((sd, _refined_worst(problem, spec, G, F, sd, sm, samples, w, checked, refine))
+                 for sd, sm in (("upper", up_m), ("lower", low_m))), key=lambda item: item[1][2])
             limit = (db(upper.freqresp(wj)) if side == "upper" else db(lower.freqresp(wj)))
             value = float(limit - mj) if side == "upper" else float(limit + mj)
-            t = db(closed_loop_response("tracking", P, Gw, Hw, None))
-            spread = np.max(t, axis=0) - np.min(t, axis=0)
             smargin = np.where(band, spec.spread_limit_db(w) - spread, np.inf)
             k = int(np.argmin(smargin))
             extra["spread"] = {"margin_db": float(smargin[k]), "frequency_rad_s": float(w[k]),
@@ -518,9 +587,9 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
         else:
             side = None
             spec_limit = spec.required_limit()
-            margin = spec_limit.db_at(w)[None, :] - v
-            i, _ = _worst(margin, band)
-            point, wj, mj = _refined_worst(problem, spec, G, F, None, margin, band, samples, w, checked, refine)
+            margin, = _grid_margins(v, band, spec_limit.db_at(w))
+            i, _ = margin.worst()
+            point, wj, mj = _refined_worst(problem, spec, G, F, None, margin, samples, w, checked, refine)
             limit = float(spec_limit.db_at(np.array([wj]))[0])
             value = limit - mj
             worst_limit = float(np.max(spec_limit.magnitude(w[band])))
@@ -528,7 +597,7 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             if im is not None:
                 extra["implied_margins"] = im
         limit = float(np.asarray(limit).reshape(-1)[0])
-        fail = np.any(margin < 0, axis=0)
+        fail = margin.fails
         ranges = _ranges(fail, w)
         if mj < 0 and not any(a * (1 - 1e-9) <= wj <= b * (1 + 1e-9) for a, b in ranges):
             ranges = sorted([*ranges, (float(wj), float(wj))])      # failing off the grid only
@@ -536,6 +605,6 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             name=spec.kind, band_rad_s=checked, worst_db=float(value), limit_db=limit, margin_db=float(mj),
             frequency_rad_s=float(wj), plant_index=int(i), plant={n: float(x) for n, x in zip(names, point)},
             meets=bool(mj >= 0 and not np.any(fail & band)), side=side, failing_ranges_rad_s=ranges,
-            extra=extra, grid_margin_db=float(np.min(np.where(band[None, :], margin, np.inf))))
+            extra=extra, grid_margin_db=margin.grid_min())
     return CheckReport(problem=problem, G=G, F=F, frequencies=w, samples=samples, specs=specs, responses_db=responses,
                        stability=robust_stability(problem, G, samples, refine=refine), margins=margins)

@@ -61,15 +61,29 @@ def quadratic_forbidden(A, B, C):
         r1 = q / A
         r2 = np.divide(C, q)
         if np.all(A < 0):
-            # Fast path (tracking pairs, sensitivity-type specs): one forbidden band (rlo, rhi).
+            # Fast path (tracking pairs, sensitivity-type specs): one forbidden band (rlo, rhi), the general
+            # path's values (its second interval is always empty here).
             rhi = np.fmax(r1, r2)
             rlo = np.fmin(r1, r2, out=r1)
-            ok = real & (rhi > 0)
-            lo = np.where(ok, np.maximum(rlo, 0.0, out=rlo), _INF)
+            lo = np.maximum(rlo, 0.0, out=rlo)
+            ok = real & (rhi > 0) & (rhi > lo)
+            lo = np.where(ok, lo, _INF)
             hi = np.where(ok, rhi, _INF)
             return np.broadcast_to(lo, shape)[..., None], np.broadcast_to(hi, shape)[..., None]
         rlo = np.fmin(r1, r2)
         rhi = np.fmax(r1, r2)
+        if np.all(A > 0):
+            # Fast path (robust stability, complementary-sensitivity-type specs): (0, rlo) and (rhi, inf)
+            # with real roots, everything without; the general path's values.
+            real, rlo, rhi = (np.broadcast_to(x, shape) for x in (real, rlo, rhi))
+            first = real & (rlo > 0)
+            lo1 = np.where(first | ~real, 0.0, _INF)
+            hi1 = np.where(first, rlo, _INF)
+            lo2 = np.where(real, np.maximum(rhi, 0.0), _INF)
+            lo2 = np.where(lo2 < _INF, lo2, _INF)          # empty (inf, inf) unless it starts below inf
+            lo = np.stack([lo1, lo2], axis=-1)
+            hi = np.stack([hi1, np.full(shape, _INF)], axis=-1)
+            return lo, hi
     A, B, C = np.broadcast_arrays(A, B, C)
     real, rlo, rhi = (np.broadcast_to(x, shape) for x in (real, rlo, rhi))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):

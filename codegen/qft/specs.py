@@ -46,8 +46,9 @@ from scipy.spatial import ConvexHull, QhullError
 from codegen.lti import TF, as_tf
 from codegen.qft.problem import Spec
 
-__all__ = ["closed_loop_response", "closed_loop_tf", "ConstraintTable", "constraint_coefficients",
-           "spec_limit_abs", "search_tightening_db", "tracking_pair_mask", "TRACKING_MARGIN_FRACTION"]
+__all__ = ["closed_loop_response", "closed_loop_responses", "closed_loop_tf", "ConstraintTable",
+           "constraint_coefficients", "spec_limit_abs", "search_tightening_db", "tracking_pair_mask",
+           "TRACKING_MARGIN_FRACTION"]
 
 TRACKING_MARGIN_FRACTION = 1.0 / 3.0
 """The synthesis margin of a tracking spec is at most this fraction of its allowed spread (dB): a
@@ -88,20 +89,30 @@ def closed_loop_response(kind: str, P, G, H, F=None) -> np.ndarray:
     -------
     ndarray, shape (n_plants, n_w)
     """
+    return closed_loop_responses([(kind, F)], P, G, H)[0]
+
+
+def closed_loop_responses(requests, P, G, H) -> list[np.ndarray]:
+    """:func:`closed_loop_response` of each (kind, F) of ``requests``, in order, the loop P G H and the
+    sensitivity 1 / (1 + P G H) computed once for all of them (each the same value as alone)."""
     L = P * G * H
     S = 1.0 / (1.0 + L)
-    if kind == "stability":
-        return L * S
-    if kind == "input_disturbance":
-        return P * S
-    if kind == "output_disturbance":
-        return S * np.ones_like(P)
-    if kind == "control_effort":
-        return G * S
-    if kind == "tracking":
-        f = 1.0 if F is None else F
-        return f * P * G * S
-    raise ValueError(f"unknown spec kind {kind!r}")
+    out = []
+    for kind, F in requests:
+        if kind == "stability":
+            out.append(L * S)
+        elif kind == "input_disturbance":
+            out.append(P * S)
+        elif kind == "output_disturbance":
+            out.append(S * np.ones_like(P))
+        elif kind == "control_effort":
+            out.append(G * S)
+        elif kind == "tracking":
+            f = 1.0 if F is None else F
+            out.append(f * P * G * S)
+        else:
+            raise ValueError(f"unknown spec kind {kind!r}")
+    return out
 
 
 def closed_loop_tf(kind: str, plant: TF, G: TF, H: TF, F: TF | None = None) -> TF:

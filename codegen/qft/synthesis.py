@@ -565,20 +565,28 @@ def _synthesize_one(problem: QftProblem, structure: Structure | None = None, *, 
     relaxation = rounds[-1]["relaxation_db"] if rounds else None
     if G is None:                           # the loop ran no round
         raise ValueError(f"max_rounds: got {opts.max_rounds}, expected at least 1")
-    if design_prefilter_too and problem.spec("tracking") is not None:
-        pre = design_prefilter(problem, G, samples=check_samples, frequencies=w_dense)
-        F = pre.F
-    else:
-        pre = PrefilterResult(F=TF.gain(1.0), slack_db=float("nan"), structure=Structure(None, (), ()),
-                              frequencies=np.zeros(0))
-        F = pre.F
-    final = check_design(problem, G, F, frequencies=w_dense, samples=check_samples)
+    # F = 1 until the prefilter is designed: the last round's check (G with F = 1) is this result's.
+    pre = PrefilterResult(F=TF.gain(1.0), slack_db=float("nan"), structure=Structure(None, (), ()),
+                          frequencies=np.zeros(0))
     L0 = problem.nominal_plant() * G * problem.sensor
-    return SynthesisResult(G=G, F=F, check=final, high_frequency_gain_db=high_frequency_gain_db(G),
-                           loop_high_frequency_gain_db=high_frequency_gain_db(L0), structure=structure,
-                           frequencies_rad_s=tuple(freqs), added_frequencies_rad_s=tuple(sorted(added)),
-                           rounds=rounds, prefilter=pre, relaxation_db=relaxation,
-                           elapsed_s=time.perf_counter() - t0)
+    result = SynthesisResult(G=G, F=pre.F, check=chk, high_frequency_gain_db=high_frequency_gain_db(G),
+                             loop_high_frequency_gain_db=high_frequency_gain_db(L0), structure=structure,
+                             frequencies_rad_s=tuple(freqs), added_frequencies_rad_s=tuple(sorted(added)),
+                             rounds=rounds, prefilter=pre, relaxation_db=relaxation, elapsed_s=0.0)
+    if design_prefilter_too:
+        result = _with_prefilter(problem, result)
+    return replace(result, elapsed_s=time.perf_counter() - t0)
+
+
+def _with_prefilter(problem: QftProblem, result: SynthesisResult) -> SynthesisResult:
+    """``result`` (its G) with the prefilter designed for its tracking spec and the whole checked again on
+    the dense grid; ``result`` itself without a tracking spec."""
+    if problem.spec("tracking") is None:
+        return result
+    w, samples = dense_frequencies(problem), problem.check_grid()
+    pre = design_prefilter(problem, result.G, samples=samples, frequencies=w)
+    final = check_design(problem, result.G, pre.F, frequencies=w, samples=samples)
+    return replace(result, F=pre.F, prefilter=pre, check=final)
 
 
 # ------------------------------------------------------------------ structure search
@@ -682,15 +690,23 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     base = opts.structure if structure is None else structure
     grow = opts.grow if grow is None else grow
     kw: dict[str, Any] = {"maxiter": maxiter, "popsize": popsize, "seed": seed}
+    def finish(r: SynthesisResult) -> SynthesisResult:
+        return _with_prefilter(problem, r) if design_prefilter_too else r
+
     try:
-        first: SynthesisResult | None = _synthesize_one(problem, base, design_prefilter_too=design_prefilter_too, **kw)
+        # its prefilter is designed once it is known to be the result (a G that fails a spec without F
+        # fails it with any F: the grown structures are tried then)
+        first: SynthesisResult | None = _synthesize_one(problem, base, design_prefilter_too=False, **kw)
         error: SynthesisError | None = None
     except SynthesisError as exc:
         if not grow:
             raise
         first, error = None, exc
-    if not grow or (first is not None and first.meets_all):
-        return first                                       # type: ignore[return-value]
+    finished = first is not None and (not grow or _g_meets(first.check))
+    if finished:
+        first = finish(first)                              # type: ignore[arg-type]
+        if not grow or first.meets_all:
+            return first
     max_order = opts.max_order if opts.max_order is not None else base.pole_degree + 2
     tried: list[dict] = [_tried(problem, base, first, error)]
     chosen: SynthesisResult | None = None
@@ -726,13 +742,9 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
             _, index, chosen = closest                     # type: ignore[misc]
             tried[index]["chosen"] = True
         else:
+            first = first if finished else finish(first)
             return replace(first, structure_search=tuple(tried), elapsed_s=time.perf_counter() - t0)
-    G, pre = chosen.G, chosen.prefilter
-    if design_prefilter_too and problem.spec("tracking") is not None:
-        pre = design_prefilter(problem, G, samples=problem.check_grid(), frequencies=dense_frequencies(problem))
-    final = check_design(problem, G, pre.F, frequencies=dense_frequencies(problem), samples=problem.check_grid())
-    return replace(chosen, F=pre.F, prefilter=pre, check=final, structure_search=tuple(tried),
-                   elapsed_s=time.perf_counter() - t0)
+    return replace(finish(chosen), structure_search=tuple(tried), elapsed_s=time.perf_counter() - t0)
 
 
 def _tried(problem: QftProblem, st: Structure, r: SynthesisResult | None, error: Exception | None) -> dict:

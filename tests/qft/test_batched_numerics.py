@@ -7,6 +7,7 @@ speed-ups only: each is compared here with the straightforward computation it re
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -14,11 +15,16 @@ import pytest
 
 from codegen.design import load_design
 from codegen.lti import TF
-from codegen.qft.check import _batched_poles, _poles_alone, closed_loop_poles
+from codegen.qft.check import _batched_poles, _grid_margins, _poles_alone, _starts, check_design, closed_loop_poles
+from codegen.qft.intervals import quadratic_forbidden, union_intervals
 from codegen.qft.loopgain import LoopGainProblem, _hurwitz
+from codegen.qft.problem import db
+from codegen.qft.refine import START_POINTS
 from codegen.qft.shapes import ShapeModel, polymul_rows
+from codegen.qft.specs import closed_loop_response
 from codegen.uncertain import _polyval_rows_jw
 
+check_module = importlib.import_module("codegen.qft.check")   # the module (codegen.qft exports names)
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "qft" / "data"
 DESIGNS = ["builtin:pendulum_qft", "builtin:dc_motor_speed", "builtin:qft_example",
@@ -106,3 +112,112 @@ def test_stability_test_matches_every_plant(name):
                         assert np.argmax(got[r]) == j and got[r, j]
             else:
                 np.testing.assert_array_equal(got, want)
+
+
+# ------------------------------------------------------------------ the dense check, block by block
+def _whole_grid_verdict(margin: np.ndarray, band: np.ndarray):
+    """The check's grid figures from the whole margin matrix at once (the computation the blocks replaced)."""
+    m = np.where(band[None, :], margin, np.inf)
+    worst = np.unravel_index(int(np.argmin(m)), m.shape)
+    per_plant = np.min(m, axis=1)
+    starts = [(int(k), int(np.argmin(m[k]))) for k in np.argsort(per_plant, kind="stable")[:START_POINTS]
+              if np.isfinite(per_plant[k])]
+    return (int(worst[0]), int(worst[1])), float(np.min(m)), np.any(margin < 0, axis=0), starts
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grid_margins_in_blocks_are_the_whole_matrix(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 60)), int(rng.integers(1, 40))
+    # coarse values: ties between plants and frequencies; some NaN; bands empty, partial and whole
+    v = np.round(rng.normal(size=(n, k)) * 3.0)
+    v[rng.random(v.shape) < (0.05 if seed % 2 else 0.0)] = np.nan
+    upper, lower = np.round(rng.normal(size=k) * 3.0) + 2.0, np.round(rng.normal(size=k) * 3.0) - 2.0
+    for band in (np.zeros(k, bool), np.ones(k, bool), rng.random(k) < 0.5):
+        for chunk in (1, 7, 10 ** 9):                      # a row per block, some rows, one block
+            monkeypatch.setattr(check_module, "CHUNK_VALUES", chunk)
+            with np.errstate(invalid="ignore"):
+                got = _grid_margins(v, band, upper, lower) + _grid_margins(v, band, upper)
+                up, low = upper[None, :] - v, v - lower[None, :]
+                wants = [up, low, np.minimum(up, low), up]
+                for g, want in zip(got, wants):
+                    worst, grid_min, fails, starts = _whole_grid_verdict(want, band)
+                    assert g.worst() == worst
+                    assert float(g.grid_min()).hex() == float(grid_min).hex()
+                    np.testing.assert_array_equal(g.fails, fails)
+                    # plant k is the sample (k,), frequency j is j rad/s
+                    got_starts = _starts(g, np.arange(n, dtype=float)[:, None], np.arange(k, dtype=float))
+                    assert [(int(s[0]), int(wj)) for s, wj in got_starts] == starts
+
+
+@pytest.mark.parametrize("name", [DESIGNS[0], DESIGNS[1], DESIGNS[3], DESIGNS[7]], ids=_ids)
+def test_check_in_blocks_is_the_whole_grid_at_once(name, monkeypatch):
+    """The report of the dense check (every figure, every response) does not depend on the block size."""
+    problem = load_design(name, resolve=False).qft
+    samples = problem.check_grid()[:400]
+    reports = []
+    for chunk in (1, 5000, 10 ** 12):
+        monkeypatch.setattr(check_module, "CHUNK_VALUES", chunk)
+        reports.append(check_design(problem, CONTROLLERS[0], CONTROLLERS[3], samples=samples, refine=False))
+    first = reports[0]
+    for other in reports[1:]:
+        assert first.specs == other.specs
+        assert first.responses_db.keys() == other.responses_db.keys()
+        for kind, v in first.responses_db.items():
+            assert np.array_equal(v, other.responses_db[kind], equal_nan=True)
+    # and the responses are the closed loop's of the whole grid at once, spec by spec
+    w = first.frequencies
+    P = problem.plant.freqresp(samples, w)
+    G, F = CONTROLLERS[0], CONTROLLERS[3]
+    for spec in problem.specs:
+        whole = db(closed_loop_response(spec.kind, P, G.freqresp(w), problem.sensor.freqresp(w), F.freqresp(w)))
+        assert np.array_equal(first.responses_db[spec.kind], whole, equal_nan=True)
+
+
+# ------------------------------------------------------------------ the search's quadratics, by sign
+def test_upward_fast_path_is_the_general_path():
+    rng = np.random.default_rng(8)
+    n = 4000
+    A = rng.random(n) + 1e-3
+    B = rng.normal(size=n) * 3.0
+    C = rng.normal(size=n)
+    B[:50], C[:50] = np.nan, 1.0                         # non-finite coefficients go the same way
+    lo, hi = quadratic_forbidden(A, B, C)                 # every A > 0: the fast path
+    glo, ghi = quadratic_forbidden(np.append(A, -1.0), np.append(B, 1.0), np.append(C, 1.0))   # the general one
+    assert lo.shape == (n, 2)
+    assert np.array_equal(lo, glo[:n], equal_nan=True) and np.array_equal(hi, ghi[:n], equal_nan=True)
+    # every branch occurs: two pieces, one from 0 only, everything forbidden
+    assert np.any(np.isfinite(hi[:, 0]) & np.isfinite(lo[:, 1])) and np.any(~np.isfinite(hi[:, 0]) & (lo[:, 0] == 0))
+    assert np.any(np.isinf(lo[:, 0]) & np.isfinite(lo[:, 1]))
+
+
+def test_downward_fast_path_is_the_general_paths_first_interval():
+    rng = np.random.default_rng(9)
+    n = 4000
+    A, B, C = -rng.random(n) - 1e-3, rng.normal(size=n) * 3.0, rng.normal(size=n)
+    A[:20], B[:20], C[:20] = -1.0, 2.0, -1.0 + 1e-17       # a double root: an empty open interval
+    lo, hi = quadratic_forbidden(A, B, C)
+    glo, ghi = quadratic_forbidden(np.append(A, 1.0), np.append(B, 1.0), np.append(C, 1.0))
+    assert np.array_equal(lo[:, 0], glo[:n, 0]) and np.array_equal(hi[:, 0], ghi[:n, 0])
+    assert np.all(np.isinf(glo[:n, 1]))                  # the general path's second interval: always empty
+
+
+@pytest.mark.parametrize("name", [DESIGNS[1], DESIGNS[0]], ids=_ids)
+def test_forbidden_gains_by_sign_group_are_one_union(name):
+    """The search solves the rows of each sign of A apart (each a fast path); the union is the one of all."""
+    problem = load_design(name, resolve=False).qft
+    model = ShapeModel(problem.synthesis.structure, problem.root_range(problem.synthesis.root_range_rad_s))
+    lp = LoopGainProblem(problem, model, list(problem.frequencies), problem.plant_grid(), tighten_db=0.05)
+    lo_b, hi_b = np.array(model.bounds()).T
+    X = lo_b + (hi_b - lo_b) * np.random.default_rng(2).random((60, model.dimension))
+    got = lp.forbidden(X)
+    lam = lp.P0[None, :] * model.unit_response(X, lp.frequencies)
+    A = lp.A[None, :] * (lam.real ** 2 + lam.imag ** 2)[:, lp.fidx]
+    B = lp._beta2[0] * lam.real[:, lp.fidx] - lp._beta2[1] * lam.imag[:, lp.fidx]
+    lo, hi = quadratic_forbidden(A, B, lp.C[None, :])
+    want = union_intervals(lo.reshape(len(X), -1), hi.reshape(len(X), -1))
+    width = max(got[0].shape[1], want[0].shape[1])
+    pad = [np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=np.inf) for a in (*got, *want)]
+    assert np.array_equal(pad[0], pad[2]) and np.array_equal(pad[1], pad[3])
+    if name == DESIGNS[1]:
+        assert len(lp._groups) == 2                        # both signs occur (control effort: A > 0)

@@ -132,3 +132,24 @@ def test_max_order_on_a_pinned_structure_is_refused(tmp_path):
         load_design(str(_example1(tmp_path, "\ngrow = false\nmax_order = 3")))
     assert info.value.lines() == ["qft.synthesis.max_order: got 3, expected no max_order with grow = false (a "
                                   "pinned structure does not grow)"]
+
+
+def test_every_result_reports_the_check_of_its_own_g_and_f(tmp_path):
+    """The synthesis reuses the last round's check (G with F = 1) and designs the file structure's prefilter
+    only once that structure is the result: whatever the path, the check reported is the dense check of the
+    G and F reported."""
+    from codegen.qft.check import dense_frequencies
+
+    def fresh(problem, r):
+        return check_design(problem, r.G, r.F, frequencies=dense_frequencies(problem), samples=problem.check_grid())
+
+    example1 = load_design(str(_example1(tmp_path))).qft                 # grows (no tracking spec: F = 1)
+    example2 = load_design(str(DATA / "toolbox_example2.toml")).qft       # tracking: a prefilter
+    for problem, kw in ((example1, {}), (example2, {}), (example2, {"design_prefilter_too": False}),
+                        (example2, {"grow": False})):
+        r = synthesize(problem, **kw)
+        again = fresh(problem, r)
+        assert r.check.specs == again.specs and r.check.stability == again.stability, kw
+        # a prefilter designed exactly when asked for and there is a tracking spec to place
+        designed = kw.get("design_prefilter_too", True) and problem.spec("tracking") is not None
+        assert (r.prefilter.frequencies.size > 0) == designed, kw
