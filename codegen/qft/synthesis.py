@@ -51,7 +51,7 @@ __all__ = ["SynthesisResult", "synthesize", "grown_structures", "GROWTH", "high_
 
 # Raised whenever synthesize() or design_prefilter() may return another G or F for the same problem
 # and seed: cached and committed synthesis records (codegen.design.synthesized) are keyed by it.
-ENGINE_VERSION = 6   # 2: a tracking spec's search margin is at most a third of its allowed spread
+ENGINE_VERSION = 7   # 2: a tracking spec's search margin is at most a third of its allowed spread
                      # 3: shapes ranked by the loosening they need while none is admissible (a search
                      #    whose first population had none could end elsewhere); templates of more
                      #    than codegen.qft.templates.MAX_OUTER_POINTS plants reduced to their outer
@@ -67,6 +67,9 @@ ENGINE_VERSION = 6   # 2: a tracking spec's search margin is at most a third of 
                      # 6: a leading-coefficient round ending with a zero parked at the root range's
                      #    ceiling is searched again on the noise band (PARKED_FRACTION). No shipped
                      #    design parks one: their G and F are the same (re-keyed).
+                     # 7: ... or at the noise band's top when a configured root range reaches beyond it
+                     #    (parks_a_zero). Every shipped design's root range ends at the band's top: the
+                     #    same G and F (re-keyed).
                      # Not raised for the structure search (synthesize(grow=True)): the synthesized
                      # source, which the records hold, runs with its structure pinned (grow=False).
 
@@ -80,9 +83,10 @@ _UNSTABLE_PENALTY = 100.0
 _INFEASIBLE_PENALTY = 200.0
 
 PARKED_FRACTION = 0.99
-"""A searched zero at or above this fraction of the root range's ceiling is parked: it divides the
-leading-coefficient ratio by its magnitude while |G| where the loop acts does not move (issue 18, item 4).
-A leading-coefficient round that ends with one is searched again on the noise band (``cost = "noise_band"``)."""
+"""A searched zero at or above this fraction of the root range's ceiling, or of the noise band's top when that
+is lower (a root range configured beyond the band), is parked: it divides the leading-coefficient ratio by its
+magnitude while |G| where the loop acts does not move (issue 18, item 4). A leading-coefficient round that ends
+with one is searched again on the noise band (``cost = "noise_band"``); :func:`parks_a_zero`."""
 
 SEARCH_TOLERANCE = 1e-3
 """The differential evolution's convergence test (scipy's ``tol``): it stops when the spread of the
@@ -139,11 +143,23 @@ NOISE_BAND_DECADES = 1.0
 """The noise band of :func:`noise_gain` ends this many decades above the highest design frequency."""
 
 
+def noise_band_top(problem: QftProblem) -> float:
+    """The top of the noise band (rad/s): :data:`NOISE_BAND_DECADES` above the highest design frequency."""
+    return float(problem.frequencies[-1]) * 10.0 ** NOISE_BAND_DECADES
+
+
+def parks_a_zero(problem: QftProblem, model: ShapeModel, x: np.ndarray) -> bool:
+    """Whether shape ``x`` has a searched zero parked (:data:`PARKED_FRACTION`): at or above that fraction
+    of the root range's ceiling or of the noise band's top, the lower of the two (rad/s)."""
+    ceiling = min(float(model.root_range_rad_s[1]), noise_band_top(problem))
+    return bool(np.any(model.free_zero_magnitudes(x) >= PARKED_FRACTION * ceiling))
+
+
 def noise_band(problem: QftProblem, crossover_rad_s: float) -> tuple[float, float]:
     """From the nominal loop's gain crossover (rad/s; the lowest design frequency when there is none)
     to :data:`NOISE_BAND_DECADES` above the highest design frequency: where G's gain feeds sensor
     noise to the actuator."""
-    top = float(problem.frequencies[-1]) * 10.0 ** NOISE_BAND_DECADES
+    top = noise_band_top(problem)
     lo = float(crossover_rad_s) if math.isfinite(crossover_rad_s) and crossover_rad_s > 0 else \
         float(problem.frequencies[0])
     return min(lo, top), top
@@ -493,8 +509,7 @@ def _synthesize_one(problem: QftProblem, structure: Structure | None = None, *, 
         else:
             cost = _NoiseBandCost(problem, model) if opts.cost == "noise_band" else None
             x, fval = _search(lp, ladder, model, x, seed + rnd, structure.gain, maxiter, popsize, cost=cost)
-            if (cost is None and structure.gain is None
-                    and np.any(model.free_zero_magnitudes(x) >= PARKED_FRACTION * model.root_range_rad_s[1])):
+            if cost is None and structure.gain is None and parks_a_zero(problem, model, x):
                 # a zero parked at the ceiling lowers the ratio and nothing else: the ratio has been gamed, so
                 # this round's shape is the noise band's instead (from a fresh start: the parked one biases it).
                 # Not with a fixed gain: that search maximizes the gain's margin, not the ratio.

@@ -113,3 +113,26 @@ def test_a_bad_cost_is_one_line():
         load_design_text(text.encode(), "<test>")
     assert info.value.lines() == ["qft.synthesis.cost: got 'cheap', expected one of 'leading_coefficient', "
                                   "'noise_band'"]
+
+
+def test_a_zero_is_parked_below_a_root_range_configured_beyond_the_noise_band():
+    """With the root range's ceiling above the noise band's top (a configured range), a zero between the
+    two acts nowhere the band measures and still divides the ratio: it is parked. Found by review: the rule
+    compared with the ceiling alone, so a zero at 0.98 of a ceiling 100x the band's top was left there."""
+    from codegen.qft.shapes import ShapeModel
+    from codegen.qft.synthesis import PARKED_FRACTION, noise_band_top, parks_a_zero
+
+    q = _example2_spare_zeros("leading_coefficient")
+    top = noise_band_top(q)
+    assert top == q.frequencies[-1] * 10 ** NOISE_BAND_DECADES
+    for ceiling in (top, 100.0 * top):
+        model = ShapeModel(q.synthesis.structure, (0.01, ceiling))
+        x = np.array([np.mean(b) for b in model.bounds()])
+        col = 1 if model.searches_gain else 0                   # the searched zeros' log10 |z| follow
+        n_zeros = len(model.free_zero_magnitudes(x))
+        assert n_zeros == 3
+        x[col:col + n_zeros] = np.log10(0.1 * top)              # the other zeros well inside the band
+        for magnitude, parked in ((0.5 * top, False), (PARKED_FRACTION * top * 0.999, False),
+                                  (PARKED_FRACTION * top, True), (0.98 * ceiling, ceiling > top)):
+            x[col] = np.log10(magnitude)
+            assert parks_a_zero(q, model, x) is parked, (ceiling, magnitude)

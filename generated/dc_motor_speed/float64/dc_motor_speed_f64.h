@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:dc_motor_speed --target float64`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real), an integrator)
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key a6e37eeaef075220)
+ * (synthesized.json in this folder holds the synthesis result, key fba8bc8c9e79c1ed)
  *
  * What one call of dc_motor_speed_step_f64() does, every 2 ms (the control period):
  *   1. speed_rad_s (rad/s): a non-finite value is rejected and the last valid one reused

@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:dc_motor_speed --target q31`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real), an integrator)
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key a6e37eeaef075220)
+ * (synthesized.json in this folder holds the synthesis result, key fba8bc8c9e79c1ed)
  *
  * Fixed point, 32-bit data and 64-bit accumulators, no floating point.
  * Every signal is an integer v standing for v * 2^-frac_bits in its unit; the format of

@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:pendulum_qft --target float64`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real, real))
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key 1be8dc1864bd3899)
+ * (synthesized.json in this folder holds the synthesis result, key b503e37e3824ba1e)
  *
  * What one call of pendulum_qft_step_f64() does, every 1 ms (the control period):
  *   1. reference_m (m): a non-finite value is rejected and the last valid one reused

@@ -6,7 +6,7 @@
  * design file and run `codegen build --design builtin:pendulum_qft --target q31`.
  * controller: synthesized by QFT loop shaping (seed 0; structure: gain free, zeros (real), poles (real, real))
  * prefilter: synthesized by QFT prefilter design (seed 0)
- * (synthesized.json in this folder holds the synthesis result, key 1be8dc1864bd3899)
+ * (synthesized.json in this folder holds the synthesis result, key b503e37e3824ba1e)
  *
  * Fixed point, 32-bit data and 64-bit accumulators, no floating point.
  * Every signal is an integer v standing for v * 2^-frac_bits in its unit; the format of
