@@ -245,19 +245,28 @@ class _GridMargin:
     """A margin over the check grid (plants x frequencies, dB), reduced as the verdict needs it.
 
     ``row_min[i]`` is plant i's smallest margin in the band (NaN when one is NaN, inf when the band is
-    empty) and ``row_at[i]`` the first frequency index where it is; ``fails[j]``: some plant's margin at
-    frequency j, in the band or not, is below 0. The grid's worst point is the first smallest in
-    row-major order, as ``argmin`` over the whole matrix gives it."""
+    empty), ``row_at[i]`` the first frequency index where it is and ``row_value[i]`` the margin there,
+    unmasked (when the band holds no finite margin, index 0: maybe outside the band, as ``argmin`` over the
+    masked matrix gives it); ``fails[j]``: some plant's margin at frequency j, in the band or not, is below
+    0. The grid's worst point is the first smallest in row-major order, as ``argmin`` over the whole masked
+    matrix gives it."""
 
     row_min: np.ndarray
     row_at: np.ndarray
+    row_value: np.ndarray
     fails: np.ndarray
 
     def worst(self) -> tuple[int, int]:
+        """(plant index, frequency index) of the grid's worst point."""
         i = int(np.argmin(self.row_min))
         return i, int(self.row_at[i])
 
+    def worst_value(self) -> float:
+        """The margin (dB) at :meth:`worst`, unmasked."""
+        return float(self.row_value[int(np.argmin(self.row_min))])
+
     def grid_min(self) -> float:
+        """The smallest margin in the band (dB; inf when it holds none)."""
         return float(np.min(self.row_min))
 
 
@@ -270,10 +279,11 @@ def _grid_margins(v: np.ndarray, band: np.ndarray, upper: np.ndarray,
     count = 1 if lower is None else 3
     row_min = [np.empty(n) for _ in range(count)]
     row_at = [np.empty(n, dtype=np.intp) for _ in range(count)]
+    row_value = [np.empty(n) for _ in range(count)]
     fails = [np.zeros(k, dtype=bool) for _ in range(count)]
     step = max(1, CHUNK_VALUES // max(1, k))
     for start in range(0, n, step):
-        part = slice(start, min(n, start + step))
+        part = slice(start, start + step)
         up = upper[None, :] - v[part]
         if lower is None:
             margins: tuple[np.ndarray, ...] = (up,)
@@ -283,10 +293,12 @@ def _grid_margins(v: np.ndarray, band: np.ndarray, upper: np.ndarray,
         for c, m in enumerate(margins):
             inside = np.where(band[None, :], m, np.inf)
             at = np.argmin(inside, axis=1)
+            rows = np.arange(len(at))
             row_at[c][part] = at
-            row_min[c][part] = inside[np.arange(len(at)), at]
+            row_min[c][part] = inside[rows, at]
+            row_value[c][part] = m[rows, at]
             fails[c] |= np.any(m < 0, axis=0)
-    return [_GridMargin(row_min[c], row_at[c], fails[c]) for c in range(count)]
+    return [_GridMargin(row_min[c], row_at[c], row_value[c], fails[c]) for c in range(count)]
 
 
 def _ranges(fail: np.ndarray, w: np.ndarray) -> list:
@@ -473,7 +485,7 @@ def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | No
     band): the grid's, then, with ``refine``, refined over the parameter box and ``checked`` from the grid's
     worst points (never better than the grid's)."""
     i, j = margin.worst()
-    best = (samples[i], float(w[j]), float(margin.row_min[i]))
+    best = (samples[i], float(w[j]), margin.worst_value())
     starts = _starts(margin, samples, w) if refine else []
     if starts:
         found = refine_margin(_margin_fn(problem, spec, G, F, side), problem.plant.parameters, starts, checked)

@@ -705,23 +705,15 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
     base = opts.structure if structure is None else structure
     grow = opts.grow if grow is None else grow
     kw: dict[str, Any] = {"maxiter": maxiter, "popsize": popsize, "seed": seed}
-    def finish(r: SynthesisResult) -> SynthesisResult:
-        return _with_prefilter(problem, r) if design_prefilter_too else r
-
     try:
-        # its prefilter is designed once it is known to be the result (a G that fails a spec without F
-        # fails it with any F: the grown structures are tried then)
-        first: SynthesisResult | None = _synthesize_one(problem, base, design_prefilter_too=False, **kw)
+        first: SynthesisResult | None = _synthesize_one(problem, base, design_prefilter_too=design_prefilter_too, **kw)
         error: SynthesisError | None = None
     except SynthesisError as exc:
         if not grow:
             raise
         first, error = None, exc
-    finished = first is not None and (not grow or _g_meets(first.check))
-    if finished:
-        first = finish(first)                              # type: ignore[arg-type]
-        if not grow or first.meets_all:
-            return first
+    if not grow or (first is not None and first.meets_all):
+        return first                                       # type: ignore[return-value]
     max_order = opts.max_order if opts.max_order is not None else base.pole_degree + 2
     tried: list[dict] = [_tried(problem, base, first, error)]
     chosen: SynthesisResult | None = None
@@ -757,9 +749,10 @@ def synthesize(problem: QftProblem, structure: Structure | None = None, *, maxit
             _, index, chosen = closest                     # type: ignore[misc]
             tried[index]["chosen"] = True
         else:
-            first = first if finished else finish(first)
             return replace(first, structure_search=tuple(tried), elapsed_s=time.perf_counter() - t0)
-    return replace(finish(chosen), structure_search=tuple(tried), elapsed_s=time.perf_counter() - t0)
+    if design_prefilter_too:
+        chosen = _with_prefilter(problem, chosen)
+    return replace(chosen, structure_search=tuple(tried), elapsed_s=time.perf_counter() - t0)
 
 
 def _tried(problem: QftProblem, st: Structure, r: SynthesisResult | None, error: Exception | None) -> dict:

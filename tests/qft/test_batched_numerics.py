@@ -143,6 +143,8 @@ def test_grid_margins_in_blocks_are_the_whole_matrix(seed, monkeypatch):
                 for g, want in zip(got, wants):
                     worst, grid_min, fails, starts = _whole_grid_verdict(want, band)
                     assert g.worst() == worst
+                    # the margin there, unmasked: with no finite margin in the band, (0, 0) may lie outside it
+                    assert float(g.worst_value()).hex() == float(want[worst]).hex()
                     assert float(g.grid_min()).hex() == float(grid_min).hex()
                     np.testing.assert_array_equal(g.fails, fails)
                     # plant k is the sample (k,), frequency j is j rad/s
@@ -195,10 +197,11 @@ def test_downward_fast_path_is_the_general_paths_first_interval():
     rng = np.random.default_rng(9)
     n = 4000
     A, B, C = -rng.random(n) - 1e-3, rng.normal(size=n) * 3.0, rng.normal(size=n)
-    A[:20], B[:20], C[:20] = -1.0, 2.0, -1.0 + 1e-17       # a double root: an empty open interval
+    A[:20], B[:20], C[:20] = -1.0, 2.0, -1.0               # a double root (zero discriminant): nothing forbidden
     lo, hi = quadratic_forbidden(A, B, C)
     glo, ghi = quadratic_forbidden(np.append(A, 1.0), np.append(B, 1.0), np.append(C, 1.0))
     assert np.array_equal(lo[:, 0], glo[:n, 0]) and np.array_equal(hi[:, 0], ghi[:n, 0])
+    assert np.all(np.isinf(lo[:20, 0])) and np.any(np.isfinite(lo[20:, 0]))
     assert np.all(np.isinf(glo[:n, 1]))                  # the general path's second interval: always empty
 
 
@@ -221,3 +224,15 @@ def test_forbidden_gains_by_sign_group_are_one_union(name):
     assert np.array_equal(pad[0], pad[2]) and np.array_equal(pad[1], pad[3])
     if name == DESIGNS[1]:
         assert len(lp._groups) == 2                        # both signs occur (control effort: A > 0)
+
+
+def test_a_band_the_grid_misses_is_not_reported_met():
+    """Found by review of the block-by-block check: a spec whose band holds none of the caller's frequencies
+    reports the grid's first point's margin (as the whole-matrix argmin gave it), not +inf and met."""
+    problem = load_design("builtin:pendulum_qft", resolve=False).qft
+    lo, hi = problem.spec("tracking").band_rad_s
+    w = np.array([2.0, 5.0, 10.0]) * hi                      # all above the tracking band
+    r = check_design(problem, CONTROLLERS[0], CONTROLLERS[3], frequencies=w, samples=problem.check_grid()[:50])
+    t = r.specs["tracking"]
+    assert np.isfinite(t.margin_db) and not t.meets
+    assert t.frequency_rad_s == r.frequencies[0] and t.plant_index == 0

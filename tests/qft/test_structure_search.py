@@ -135,9 +135,9 @@ def test_max_order_on_a_pinned_structure_is_refused(tmp_path):
 
 
 def test_every_result_reports_the_check_of_its_own_g_and_f(tmp_path):
-    """The synthesis reuses the last round's check (G with F = 1) and designs the file structure's prefilter
-    only once that structure is the result: whatever the path, the check reported is the dense check of the
-    G and F reported."""
+    """The synthesis reuses the last round's check (G with F = 1) as the result's when it designs no prefilter:
+    whatever the path (pinned, grown, none meeting), the check reported is the dense check of the G and F
+    reported."""
     from codegen.qft.check import dense_frequencies
 
     def fresh(problem, r):
@@ -145,9 +145,24 @@ def test_every_result_reports_the_check_of_its_own_g_and_f(tmp_path):
 
     example1 = load_design(str(_example1(tmp_path))).qft                 # grows (no tracking spec: F = 1)
     example2 = load_design(str(DATA / "toolbox_example2.toml")).qft       # tracking: a prefilter
+    # nothing meets |T| <= 0.01 dB up to one pole: the file's structure is the result, its prefilter
+    # designed after the search
+    text = (DATA / "toolbox_example2.toml").read_text()
+    hopeless = text.replace('zeros = ["real"]\npoles = ["real"]', 'zeros = []\npoles = ["real"]\nmax_order = 1')
+    hopeless = hopeless.replace("limit_db = 1.5836", "limit_db = 0.01")
+    assert hopeless.count("max_order") == 1 and "limit_db = 0.01" in hopeless
+    none_meets = load_design_text(hopeless.encode(), "<test>").qft
+    # no zero: the file's structure fails, a grown one meets and gets its prefilter
+    poor = text.replace('zeros = ["real"]\npoles = ["real"]', 'zeros = []\npoles = ["real"]\nmax_order = 2')
+    grown = load_design_text(poor.encode(), "<test>").qft
     for problem, kw in ((example1, {}), (example2, {}), (example2, {"design_prefilter_too": False}),
-                        (example2, {"grow": False})):
+                        (example2, {"grow": False}), (none_meets, {}), (grown, {})):
         r = synthesize(problem, **kw)
+        if problem is grown:
+            assert r.meets_all and r.structure != problem.synthesis.structure
+        if problem is none_meets:
+            assert not r.meets_all and len(r.structure_search) > 1
+            assert r.structure == problem.synthesis.structure and not any(t["chosen"] for t in r.structure_search)
         again = fresh(problem, r)
         assert r.check.specs == again.specs and r.check.stability == again.stability, kw
         # a prefilter designed exactly when asked for and there is a tracking spec to place
