@@ -240,6 +240,17 @@ class CheckReport:
         return plot_check(self, fig=fig)
 
 
+CHUNK_VALUES = 1 << 16
+"""Plant-frequency values per block of the dense check: the complex responses of a block stay in cache
+(the whole check grid's at once, 15,625 plants by 1,176 frequencies, are 294 MB per array)."""
+
+
+def _blocks(n: int, k: int):
+    """Slices of the ``n`` plant rows, blocks of about :data:`CHUNK_VALUES` values of ``k`` frequencies each."""
+    step = max(1, CHUNK_VALUES // max(1, k))
+    return (slice(start, start + step) for start in range(0, n, step))
+
+
 @dataclass(frozen=True)
 class _GridMargin:
     """A margin over the check grid (plants x frequencies, dB), reduced as the verdict needs it.
@@ -256,14 +267,10 @@ class _GridMargin:
     row_value: np.ndarray
     fails: np.ndarray
 
-    def worst(self) -> tuple[int, int]:
-        """(plant index, frequency index) of the grid's worst point."""
+    def worst(self) -> tuple[int, int, float]:
+        """(plant index, frequency index, margin dB unmasked) of the grid's worst point."""
         i = int(np.argmin(self.row_min))
-        return i, int(self.row_at[i])
-
-    def worst_value(self) -> float:
-        """The margin (dB) at :meth:`worst`, unmasked."""
-        return float(self.row_value[int(np.argmin(self.row_min))])
+        return i, int(self.row_at[i]), float(self.row_value[i])
 
     def grid_min(self) -> float:
         """The smallest margin in the band (dB; inf when it holds none)."""
@@ -281,9 +288,7 @@ def _grid_margins(v: np.ndarray, band: np.ndarray, upper: np.ndarray,
     row_at = [np.empty(n, dtype=np.intp) for _ in range(count)]
     row_value = [np.empty(n) for _ in range(count)]
     fails = [np.zeros(k, dtype=bool) for _ in range(count)]
-    step = max(1, CHUNK_VALUES // max(1, k))
-    for start in range(0, n, step):
-        part = slice(start, start + step)
+    for part in _blocks(n, k):
         up = upper[None, :] - v[part]
         if lower is None:
             margins: tuple[np.ndarray, ...] = (up,)
@@ -484,8 +489,8 @@ def _refined_worst(problem: QftProblem, spec: Spec, G: TF, F: TF, side: str | No
     """(parameter row, w rad/s, margin dB) of the worst point of ``margin`` (over plants x ``w``, in its
     band): the grid's, then, with ``refine``, refined over the parameter box and ``checked`` from the grid's
     worst points (never better than the grid's)."""
-    i, j = margin.worst()
-    best = (samples[i], float(w[j]), margin.worst_value())
+    i, j, value = margin.worst()
+    best = (samples[i], float(w[j]), value)
     starts = _starts(margin, samples, w) if refine else []
     if starts:
         found = refine_margin(_margin_fn(problem, spec, G, F, side), problem.plant.parameters, starts, checked)
@@ -498,11 +503,6 @@ def _starts(margin: _GridMargin, samples: np.ndarray, w: np.ndarray) -> list:
     """The worst grid point of each of the START_POINTS plants whose worst margin in the band is smallest."""
     order = np.argsort(margin.row_min, kind="stable")[:START_POINTS]
     return [(samples[k], float(w[int(margin.row_at[k])])) for k in order if math.isfinite(margin.row_min[k])]
-
-
-CHUNK_VALUES = 1 << 16
-"""Plant-frequency values per block of the dense check: the complex responses of a block stay in cache
-(the whole check grid's at once, 15,625 plants by 1,176 frequencies, are 294 MB per array)."""
 
 
 def _responses_db(problem: QftProblem, samples: np.ndarray, w: np.ndarray, Gw: np.ndarray, Hw: np.ndarray,
@@ -521,9 +521,7 @@ def _responses_db(problem: QftProblem, samples: np.ndarray, w: np.ndarray, Gw: n
     out = {kind: np.empty((n, k)) for kind in kinds}
     top = np.full(k, -np.inf)
     bottom = np.full(k, np.inf)
-    rows = max(1, CHUNK_VALUES // max(1, k))
-    for start in range(0, n, rows):
-        part = slice(start, start + rows)
+    for part in _blocks(n, k):
         P = problem.plant.freqresp(samples[part], w)
         values = [db(r) for r in closed_loop_responses(requests, P, Gw, Hw)]
         for kind, v in zip(kinds, values):
@@ -584,7 +582,7 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
         if spec.kind == "tracking":
             lower, upper = spec.tracking_bounds()
             up_m, low_m, margin = _grid_margins(v, band, db(upper.freqresp(w)), db(lower.freqresp(w)))
-            i, _ = margin.worst()
+            i, _, _ = margin.worst()
             # each side's worst, refined from its own grid points; the lower of the two (upper on a tie)
             side, (point, wj, mj) = min(
                 ((sd, _refined_worst(problem, spec, G, F, sd, sm, samples, w, checked, refine))
@@ -600,7 +598,7 @@ def check_design(problem: QftProblem, G: TF, F: TF | None = None, *, frequencies
             side = None
             spec_limit = spec.required_limit()
             margin, = _grid_margins(v, band, spec_limit.db_at(w))
-            i, _ = margin.worst()
+            i, _, _ = margin.worst()
             point, wj, mj = _refined_worst(problem, spec, G, F, None, margin, samples, w, checked, refine)
             limit = float(spec_limit.db_at(np.array([wj]))[0])
             value = limit - mj

@@ -79,8 +79,7 @@ def quadratic_forbidden(A, B, C):
             first = real & (rlo > 0)
             lo1 = np.where(first | ~real, 0.0, _INF)
             hi1 = np.where(first, rlo, _INF)
-            lo2 = np.where(real, np.maximum(rhi, 0.0), _INF)
-            lo2 = np.where(lo2 < _INF, lo2, _INF)          # empty (inf, inf) unless it starts below inf
+            lo2 = np.where(real & (rhi < _INF), np.maximum(rhi, 0.0), _INF)   # (inf, inf) when empty
             lo = np.stack([lo1, lo2], axis=-1)
             hi = np.stack([hi1, np.full(shape, _INF)], axis=-1)
             return lo, hi

@@ -95,9 +95,11 @@ class LoopGainProblem:
         self.fidx = cat(fidx, int).astype(int)
         self._beta2 = (2.0 * self.beta.real)[None, :], (2.0 * self.beta.imag)[None, :]
         # The rows by the sign of A (a row's quadratic has the sign of A |L0/k|^2): each group takes a fast
-        # path of quadratic_forbidden when every |L0/k| is nonzero and finite (the union is the same).
+        # path of quadratic_forbidden when every |L0/k| is nonzero and finite (the union is the same; a
+        # problem mixing signs, control effort beside the others, solves in about half the time). No row:
+        # one empty group, nothing forbidden.
         self._groups = [g for g in (np.nonzero(self.A < 0)[0], np.nonzero(self.A > 0)[0],
-                                    np.nonzero(~((self.A < 0) | (self.A > 0)))[0]) if len(g)]
+                                    np.nonzero(~((self.A < 0) | (self.A > 0)))[0]) if len(g)] or [np.zeros(0, int)]
         # Stability: closed-loop characteristic polynomials d_p d_h d_g + k n_p n_h n_g per plant.
         cn, cd = problem.plant.coefficients(np.vstack([samples, problem.plant.nominal_point()[None, :]]))
         Hn, Hd = np.asarray(problem.sensor.num), np.asarray(problem.sensor.den)
@@ -169,8 +171,6 @@ class LoopGainProblem:
                 B = b_re[:, g] * lr[block][:, f] - b_im[:, g] * li[block][:, f]
                 lo, hi = quadratic_forbidden(A, B, self.C[None, g])
                 parts.append((lo.reshape(n, -1), hi.reshape(n, -1)))
-            if not parts:
-                parts.append((np.zeros((n, 0)), np.zeros((n, 0))))
             lo, hi = union_intervals(np.concatenate([p[0] for p in parts], axis=1),
                                      np.concatenate([p[1] for p in parts], axis=1))
             los.append(lo)

@@ -142,9 +142,10 @@ def test_grid_margins_in_blocks_are_the_whole_matrix(seed, monkeypatch):
                 wants = [up, low, np.minimum(up, low), up]
                 for g, want in zip(got, wants):
                     worst, grid_min, fails, starts = _whole_grid_verdict(want, band)
-                    assert g.worst() == worst
+                    i, j, value = g.worst()
+                    assert (i, j) == worst
                     # the margin there, unmasked: with no finite margin in the band, (0, 0) may lie outside it
-                    assert float(g.worst_value()).hex() == float(want[worst]).hex()
+                    assert float(value).hex() == float(want[worst]).hex()
                     assert float(g.grid_min()).hex() == float(grid_min).hex()
                     np.testing.assert_array_equal(g.fails, fails)
                     # plant k is the sample (k,), frequency j is j rad/s
